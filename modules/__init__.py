@@ -1,0 +1,68 @@
+"""Modular-robot modeling: module catalog, connection protocol, assembly, kinematics, dynamics,
+URDF and Pinocchio export (chapter 3 of the thesis).
+
+    >>> from modules import assemble
+    >>> robot = assemble("00010-21114-00212-22214-00512-23112-00101")   # or assemble("modman6")
+    >>> robot.dof
+    6
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .assembly import assemble_codes, connection_transform
+from .catalog import Catalog, default_catalog
+from .errors import AssemblyError, InvarianceError, ModuleDefinitionError, ProtocolError, RobotConfigError
+from .module import Module, load_module
+from .protocol import ConnectionCode, format_chain, looks_like_code_chain, parse_chain, parse_name_chain
+from .robot import Robot
+from .robot_config import available_robots, base_pose_matrix, load_robot_spec, robot_config_path
+from .serial import serial_robot
+from .tree import JointTree
+
+__all__ = [
+    "assemble", "available_robots", "Catalog", "default_catalog", "Robot", "JointTree", "Module", "load_module",
+    "parse_chain", "format_chain", "ConnectionCode", "InvarianceError", "ProtocolError", "AssemblyError",
+    "ModuleDefinitionError", "RobotConfigError", "connection_transform",
+]
+
+
+def _codes(text: str, catalog: Catalog) -> list[ConnectionCode]:
+    return parse_chain(text) if looks_like_code_chain(text) else parse_name_chain(text, catalog)
+
+
+def assemble(spec, *, catalog: Catalog | None = None, base_pose=None, name: str | None = None) -> Robot:
+    """Assemble a robot.
+
+    `spec` is one of: a chain of connection codes (``"00010-21114-...-00101"``); a chain of module
+    names with optional ``:tree:offset_deg`` (``"Base-LargeA:1:180-LinkA-..."``); a list of chains
+    for a tree robot (chains share their first modules); the name of a file in
+    ``configs/robots/`` (``"modman6"``, ``"indy7"``); or a path to such a YAML file.
+    `base_pose` (4x4) places the base in the world.
+    """
+    catalog = catalog or default_catalog()
+    pose = None if base_pose is None else np.asarray(base_pose, dtype=float)
+    if isinstance(spec, (list, tuple)):
+        chains = [_codes(s, catalog) for s in spec]
+        return assemble_codes(chains, catalog, name=name or "", base_pose=pose)
+    if not isinstance(spec, (str, Path)):
+        raise TypeError(f"assemble() takes a chain, a list of chains or a robot name, not {type(spec).__name__}")
+    text = str(spec).strip()
+    path = Path(text) if text.endswith((".yaml", ".yml")) else robot_config_path(text)
+    if path.exists():
+        cfg = load_robot_spec(path)
+        pose = base_pose_matrix(cfg) if pose is None else pose
+        robot_name = name or cfg.name
+        if cfg.serial is not None:
+            return serial_robot(cfg.serial, robot_name, pose)
+        texts = cfg.chains if cfg.chains is not None else [cfg.chain or cfg.names]
+        return assemble_codes([_codes(t, catalog) for t in texts], catalog, name=robot_name, base_pose=pose,
+                              description=cfg.description)
+    if text.endswith((".yaml", ".yml")):
+        raise RobotConfigError(f"{text}: no such robot file")
+    if "-" not in text and not looks_like_code_chain(text) and text not in catalog.by_name:
+        raise RobotConfigError(f"unknown robot {text!r}: not a chain and not in configs/robots/ "
+                               f"(available: {', '.join(available_robots())})")
+    return assemble_codes([_codes(text, catalog)], catalog, name=name or "", base_pose=pose)

@@ -68,3 +68,20 @@ def tree_to_pinocchio(tree: JointTree, joint_names: list[str] | None = None) -> 
         pin_ids.append(jid)
     model.armature = np.asarray(tree.reflected_rotor_inertias, dtype=float)
     return model
+
+
+def robot_to_pinocchio(robot) -> pin.Model:
+    """:func:`tree_to_pinocchio` plus an OP frame for every named frame of the robot (links,
+    ports, tools), placed exactly where the robot's own kinematics puts it."""
+    tree = robot.tree
+    model = tree_to_pinocchio(tree, robot.joint_names)
+    offsets = [axis_point(s) for s in tree.screws]
+    for name, (attach, X) in robot.frames.items():
+        if name.startswith("link") and name[4:].isdigit():
+            continue  # added by tree_to_pinocchio
+        if attach < 0:
+            parent, T = 0, tree.base_pose @ X
+        else:
+            parent, T = attach + 1, lie.translation(-offsets[attach]) @ X
+        model.addFrame(pin.Frame(name, parent, _se3(T), pin.FrameType.OP_FRAME))
+    return model

@@ -1,0 +1,218 @@
+"""An assembled robot: its joint tree plus everything needed to name, export and simulate it."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import kinematics, lie
+from .errors import AssemblyError
+from .module import Collision, Module
+from .tree import JointTree
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """Per-joint data, in the order of q."""
+
+    name: str
+    type: str  # revolute | prismatic
+    lower: float
+    upper: float
+    velocity_limit: float
+    torque_limit: float
+    gear_ratio: float
+    rotor_inertia: float
+    stiffness: float
+    module: str | None = None  # instance label of the module that holds it
+    module_joint: str | None = None
+
+
+@dataclass(frozen=True)
+class LinkInfo:
+    """A physical link. ``attach`` is the joint whose link frame carries it (-1: the base), with the
+    constant pose ``offset`` of the link frame in that joint's link frame. ``parent`` and ``joint``
+    describe the link tree for URDF export: ``joint`` is the active joint between ``parent`` and this
+    link, None for a rigid connection (a port connection or an inactive joint, named ``fixed_name``)."""
+
+    name: str
+    parent: int  # index into Robot.links, -1 for the root
+    joint: int | None
+    fixed_name: str | None
+    attach: int
+    offset: np.ndarray
+    home: np.ndarray  # pose in the base frame at q = 0
+    mass: float
+    com: np.ndarray  # in the link frame
+    inertia: np.ndarray  # 3x3 about the COM, link-frame axes
+    collisions: tuple[Collision, ...] = ()
+
+    @property
+    def spatial_inertia(self) -> np.ndarray:
+        return lie.spatial_inertia(self.mass, self.com, self.inertia)
+
+
+@dataclass(frozen=True)
+class ModuleInstance:
+    """A module placed in the assembly with its connection-dependent parameters (section 3.2)."""
+
+    label: str  # e.g. m1_LargeA
+    module: Module
+    codes: tuple[str, ...]  # connection code(s) that placed it (one per tree digit used)
+    parent: int | None  # index of the parent instance
+    parent_port: str | None
+    child_ports: tuple[str, ...]
+    offset_deg: int | None  # φ_i of (3.2.7), None for the base
+    home: np.ndarray  # module frame in the base frame at q = 0
+    branches: tuple[tuple, ...]  # B^i (3.2.3) per child port: (p_pa, j(1), ..., j(k), p_ch)
+    activity: np.ndarray  # X_A
+    joint_indices: tuple[int, ...]  # robot joint index of each module joint, -1 if inactive
+
+    @property
+    def inactivity(self) -> np.ndarray:
+        """X_IA = X_I - X_A (section 3.3)."""
+        return self.module.incidence - self.activity
+
+
+@dataclass(frozen=True)
+class Robot:
+    name: str
+    tree: JointTree
+    joints: tuple[JointInfo, ...]
+    links: tuple[LinkInfo, ...]
+    frames: dict  # name -> (attach joint, 4x4 offset in that joint's link frame)
+    modules: tuple[ModuleInstance, ...] = ()
+    chains: tuple[str, ...] = ()
+    tool_frames: tuple[str, ...] = ("tool",)
+    description: str = ""
+    notes: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- basics
+    @property
+    def dof(self) -> int:
+        return self.tree.dof
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [j.name for j in self.joints]
+
+    @property
+    def lower_limits(self) -> np.ndarray:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper_limits(self) -> np.ndarray:
+        return np.array([j.upper for j in self.joints])
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return np.array([j.velocity_limit for j in self.joints])
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(link.mass for link in self.links))
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        lo = np.maximum(self.lower_limits, -np.pi)
+        hi = np.minimum(self.upper_limits, np.pi)
+        return rng.uniform(lo, hi)
+
+    def _q(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.shape != (self.dof,):
+            raise ValueError(f"robot {self.name!r} has {self.dof} joints, got q of shape {q.shape}")
+        return q
+
+    def _frame(self, name: str) -> tuple[int, np.ndarray]:
+        try:
+            return self.frames[name]
+        except KeyError:
+            raise KeyError(f"robot {self.name!r} has no frame {name!r}; frames: {sorted(self.frames)}") from None
+
+    # ---------------------------------------------------------------- kinematics
+    def link_poses(self, q) -> np.ndarray:
+        """T_{world,i}(q) of the link frames {i} of all joints, (dof, 4, 4)."""
+        return kinematics.link_poses(self.tree, self._q(q))
+
+    def frame_pose(self, q, name: str) -> np.ndarray:
+        """4x4 world pose of a named frame: a link (``m1_LargeA_l2``, ``link3``), a port
+        (``m1_LargeA_p1``), ``tool``, or ``link{i}`` (the link frame of joint i, 1-based)."""
+        attach, offset = self._frame(name)
+        if attach < 0:
+            return self.tree.base_pose @ offset
+        return self.link_poses(q)[attach] @ offset
+
+    def tool_pose(self, q, tool: str | None = None) -> np.ndarray:
+        return self.frame_pose(q, tool or self.tool_frames[0])
+
+    def jacobian(self, q, frame: str, point=None) -> np.ndarray:
+        """6 x dof Jacobian of a point on a frame, world-aligned, rows ordered (ω, v) as in the thesis:
+        ``J @ dq = (ω, ṗ)`` with ω the angular velocity and ṗ the velocity of the point, both in world
+        coordinates. ``point`` is given in the frame's coordinates (default: its origin)."""
+        q = self._q(q)
+        attach, offset = self._frame(frame)
+        poses = kinematics.link_poses(self.tree, q)
+        T = (self.tree.base_pose if attach < 0 else poses[attach]) @ offset
+        p = T[:3, 3] if point is None else T[:3, :3] @ np.asarray(point, float) + T[:3, 3]
+        return kinematics.point_jacobian(self.tree, q, attach, p, poses)
+
+    # ---------------------------------------------------------------- export
+    def to_urdf(self, path=None) -> str:
+        """URDF text (and file, if `path`): loadable by Pinocchio and by PyBullet (with
+        URDF_USE_INERTIA_FROM_FILE). Rotor inertia and gear ratio stay in this model only."""
+        from .urdf import robot_to_urdf
+
+        text = robot_to_urdf(self)
+        if path is not None:
+            from pathlib import Path
+
+            Path(path).write_text(text, encoding="utf-8")
+        return text
+
+    def to_pinocchio(self):
+        """A pinocchio.Model with the same q, frames ``link{i}``, every link, port and tool frame,
+        and ``armature`` = r² I_rot."""
+        from .pinocchio_model import robot_to_pinocchio
+
+        return robot_to_pinocchio(self)
+
+    def summary(self) -> dict:
+        """Plain-data description (for the command line's --json)."""
+        return {
+            "name": self.name,
+            "chains": list(self.chains),
+            "dof": self.dof,
+            "total_mass": self.total_mass,
+            "joints": [
+                {
+                    "name": j.name,
+                    "type": j.type,
+                    "module": j.module,
+                    "parent": (self.joints[int(self.tree.parents[i])].name if self.tree.parents[i] >= 0 else None),
+                    "lower": j.lower,
+                    "upper": j.upper,
+                    "velocity_limit": j.velocity_limit,
+                    "torque_limit": j.torque_limit,
+                    "gear_ratio": j.gear_ratio,
+                    "rotor_inertia": j.rotor_inertia,
+                    "reflected_rotor_inertia": j.gear_ratio**2 * j.rotor_inertia,
+                    "stiffness": None if np.isinf(j.stiffness) else j.stiffness,
+                }
+                for i, j in enumerate(self.joints)
+            ],
+            "modules": [
+                {"label": m.label, "id": f"{m.module.id:03d}", "codes": list(m.codes), "parent_port": m.parent_port,
+                 "child_ports": list(m.child_ports), "offset_deg": m.offset_deg,
+                 "branches": [list(b) for b in m.branches]}
+                for m in self.modules
+            ],
+            "tool_pose": self.tool_pose(np.zeros(self.dof)).tolist(),
+        }
+
+
+def check_frame_names(names: list[str]) -> None:
+    seen = set()
+    for n in names:
+        if n in seen:
+            raise AssemblyError(f"duplicate frame name {n!r}")
+        seen.add(n)

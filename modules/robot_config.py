@@ -1,0 +1,100 @@
+"""Named robots in ``configs/robots/<name>.yaml``: an assembly of modules (``chain``, ``chains`` for a
+tree, or ``names``) or a joint-by-joint (``serial``) description, plus an optional base pose."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal, Optional
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from . import lie
+from .catalog import CONFIG_DIR
+from .errors import RobotConfigError
+from .yaml_lines import LocatedYaml
+
+Vec3 = tuple[float, float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class BasePose(_Strict):
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy_deg: Vec3 = (0.0, 0.0, 0.0)
+
+
+class SerialJoint(_Strict):
+    name: str
+    parent: str
+    child: str
+    type: Literal["revolute", "prismatic"] = "revolute"
+    xyz: Vec3
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+    axis: Vec3 = (0.0, 0.0, 1.0)
+    limit_deg: Optional[float] = Field(default=None, gt=0)
+    limits_deg: Optional[tuple[float, float]] = None
+    velocity_deg_s: float = Field(gt=0)
+    effort: float = Field(gt=0)
+    gear_ratio: float = Field(default=1.0, gt=0)
+    rotor_inertia: float = Field(default=0.0, ge=0)
+    stiffness: Optional[float] = Field(default=None, gt=0)
+
+
+class SerialLink(_Strict):
+    mass: float = Field(ge=0)
+    com: Vec3 = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    collision: list[dict] = Field(default_factory=list)
+
+
+class SerialTool(_Strict):
+    parent: str
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+class SerialRobotSpec(_Strict):
+    base_link: str
+    joints: list[SerialJoint] = Field(min_length=1)
+    links: dict[str, SerialLink]
+    tool: Optional[SerialTool] = None
+    gravity: Vec3 = (0.0, 0.0, -9.81)
+    description: str = ""
+
+
+class RobotSpec(_Strict):
+    name: str
+    description: str = ""
+    source: str = ""
+    chain: Optional[str] = None
+    chains: Optional[list[str]] = None
+    names: Optional[str] = None
+    serial: Optional[SerialRobotSpec] = None
+    base_pose: BasePose = BasePose()
+
+
+def robot_config_path(name: str) -> Path:
+    return CONFIG_DIR / "robots" / f"{name}.yaml"
+
+
+def available_robots() -> list[str]:
+    return sorted(p.stem for p in (CONFIG_DIR / "robots").glob("*.yaml"))
+
+
+def load_robot_spec(path: str | Path) -> RobotSpec:
+    doc = LocatedYaml.from_file(path)
+    try:
+        spec = RobotSpec.model_validate(doc.data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise RobotConfigError(f"{doc.where(tuple(err['loc']))}: {err['msg']} (value: {err.get('input')!r})") from None
+    given = [k for k in ("chain", "chains", "names", "serial") if getattr(spec, k) is not None]
+    if len(given) != 1:
+        raise RobotConfigError(f"{path}: give exactly one of chain, chains, names, serial (got {given or 'none'})")
+    return spec
+
+
+def base_pose_matrix(spec: RobotSpec) -> np.ndarray:
+    return lie.pose(spec.base_pose.xyz, np.radians(spec.base_pose.rpy_deg))
