@@ -1,0 +1,252 @@
+"""Per-step recording of a simulation: numpy arrays, a time-series CSV (and Parquet), metrics.json.
+
+Columns (one row per control step, in order of first appearance):
+
+- ``t`` [s]; ``q_i``, ``dq_i``, ``u_i`` (command) for joint i = q index;
+- ``d_<object>`` signed robot-object distance [m] (inf = beyond the measurer's max distance),
+  ``contact_<object>`` (0/1);
+- ``p_<point>_x|y|z`` control-point world positions [m];
+- ``control_time`` wall time of the controller call [s];
+- every controller quantity of the info dict (V_r, mu, omega1, omega2, active constraints, solve
+  time, ...): a number or bool -> one column ``<key>``; a numeric numpy array (keep its size
+  fixed) -> columns ``<key>_0``, ``<key>_1``, ...; a string -> a text column; a list, tuple or
+  set (e.g. the indices of the active constraints) -> a text column, items joined with ``;``
+  ("" when empty). A key missing in a row is NaN (or "" for text).
+
+CSV numbers are written with ``repr`` (17 significant digits), so reading them back gives the
+recorded float64 values exactly. Parquet is written too when ``pyarrow`` is importable (it is not
+a dependency).
+
+Metrics (:meth:`Recorder.metrics`): each row stands for one step of duration dt (the median time
+increment unless given), so "time in state" = dt x (number of rows in that state).
+
+- ``min_distance`` over all objects and rows (null if never within the measured range), its time
+  and object; ``collision``: any contact flag set (or a distance <= 0), ``first_contact_time``;
+- ``time_in_danger`` / ``time_in_emergency`` for distance thresholds (rows with min distance <
+  threshold; danger includes emergency) and/or for a controller quantity ``danger_key`` (e.g.
+  "V_r": rows with value >= level);
+- ``max_joint_speed`` (max |dq_i|) and its joint;
+- ``control_time_mean``, ``control_time_p99``, ``control_time_max`` [s].
+Non-finite numbers are written to JSON as null.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+import os
+from numbers import Number
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (Number, np.number, np.bool_)) and not isinstance(x, complex)
+
+
+def _flatten(key: str, value: Any, out: dict[str, Any]) -> None:
+    if value is None:
+        return
+    if _is_number(value):
+        out[key] = float(value)
+        return
+    if isinstance(value, str):
+        out[key] = value
+        return
+    if isinstance(value, (list, tuple, set, frozenset)):  # e.g. active constraint indices
+        out[key] = ";".join(str(x) for x in value)
+        return
+    arr = np.asarray(value)
+    if arr.dtype.kind in "biuf" and arr.ndim >= 1:
+        for i, x in enumerate(arr.reshape(-1)):
+            out[f"{key}_{i}"] = float(x)
+    elif arr.dtype.kind in "biuf":
+        out[key] = float(arr)
+    else:
+        out[key] = ";".join(str(x) for x in np.ravel(arr))
+
+
+class Recorder:
+    """Collects rows; see the module docstring for the columns and metrics."""
+
+    def __init__(self, dt: float | None = None) -> None:
+        self.dt = dt
+        self._rows: list[dict[str, Any]] = []
+        self._columns: dict[str, None] = {}  # ordered set
+        self._text_columns: set[str] = set()
+        self._info_keys: dict[str, None] = {}
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def record(self, t: float, q: Sequence[float], dq: Sequence[float], command: Sequence[float] | None = None,
+               *, distances: Mapping[str, float] | None = None, contacts: Mapping[str, bool] | None = None,
+               points: Mapping[str, Sequence[float]] | None = None, control_time: float | None = None,
+               info: Mapping[str, Any] | None = None) -> None:
+        """Append one row."""
+        row: dict[str, Any] = {"t": float(t)}
+        _flatten("q", np.asarray(q, dtype=float), row)
+        _flatten("dq", np.asarray(dq, dtype=float), row)
+        if command is not None:
+            _flatten("u", np.asarray(command, dtype=float), row)
+        for name, d in (distances or {}).items():
+            row[f"d_{name}"] = float(d)
+        for name, c in (contacts or {}).items():
+            row[f"contact_{name}"] = float(bool(c))
+        for name, p in (points or {}).items():
+            for axis, x in zip("xyz", np.asarray(p, dtype=float)):
+                row[f"p_{name}_{axis}"] = float(x)
+        if control_time is not None:
+            row["control_time"] = float(control_time)
+        extra: dict[str, Any] = {}
+        for key, value in (info or {}).items():
+            _flatten(str(key), value, extra)
+        clash = sorted(set(extra) & set(row))
+        if clash:
+            raise ValueError(f"info keys {clash} clash with recorded columns; rename them")
+        for k in extra:
+            self._info_keys[k] = None
+        row.update(extra)
+        for k, v in row.items():
+            self._columns.setdefault(k, None)
+            if isinstance(v, str):
+                self._text_columns.add(k)
+        self._rows.append(row)
+
+    # ------------------------------------------------------------------ arrays
+    @property
+    def columns(self) -> list[str]:
+        return list(self._columns)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Column name -> array over rows (float64 with NaN for gaps; text columns as str arrays)."""
+        out = {}
+        for k in self._columns:
+            if k in self._text_columns:
+                out[k] = np.array([str(r.get(k, "")) for r in self._rows], dtype=object)
+            else:
+                out[k] = np.array([r.get(k, np.nan) for r in self._rows], dtype=float)
+        return out
+
+    def matrix(self, prefix: str) -> np.ndarray:
+        """Rows x n array of the numbered columns ``<prefix>_0..`` (e.g. "q", "dq", "u")."""
+        cols = [k for k in self._columns if k.startswith(prefix + "_") and k[len(prefix) + 1:].isdigit()]
+        cols.sort(key=lambda k: int(k[len(prefix) + 1:]))
+        a = self.arrays()
+        return np.stack([a[k] for k in cols], axis=1) if cols else np.zeros((len(self), 0))
+
+    # ------------------------------------------------------------------ files
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write the time series as CSV (header + one line per row)."""
+        path = Path(path)
+        cols = self.columns
+        with path.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            for r in self._rows:
+                w.writerow([self._cell(r.get(k), k) for k in cols])
+        return path
+
+    def _cell(self, v: Any, key: str) -> str:
+        if v is None:
+            return "" if key in self._text_columns else "nan"
+        return v if isinstance(v, str) else repr(float(v))
+
+    def to_parquet(self, path: str | os.PathLike) -> Path | None:
+        """Write the time series as Parquet if pyarrow is importable; return None otherwise."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            log.info("pyarrow not installed: no Parquet output")
+            return None
+        arrays = self.arrays()
+        table = pa.table({k: (v.astype(str) if v.dtype == object else v) for k, v in arrays.items()})
+        pq.write_table(table, str(path))
+        return Path(path)
+
+    def write(self, out_dir: str | os.PathLike, **thresholds: Any) -> dict[str, Path]:
+        """Write timeseries.csv, timeseries.parquet (if possible) and metrics.json into out_dir."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {"csv": self.to_csv(out / "timeseries.csv")}
+        pq = self.to_parquet(out / "timeseries.parquet")
+        if pq is not None:
+            paths["parquet"] = pq
+        paths["metrics"] = out / "metrics.json"
+        m = self.metrics(**thresholds)
+        paths["metrics"].write_text(json.dumps(_json_safe(m), indent=2, sort_keys=True))
+        return paths
+
+    # ------------------------------------------------------------------ metrics
+    def step_duration(self) -> float:
+        """dt if given, else the median time increment (0 with fewer than two rows)."""
+        if self.dt is not None:
+            return float(self.dt)
+        t = np.array([r["t"] for r in self._rows])
+        return float(np.median(np.diff(t))) if t.size > 1 else 0.0
+
+    def metrics(self, *, danger_distance: float | None = None, emergency_distance: float | None = None,
+                danger_key: str | None = None, danger_level: float | None = None,
+                emergency_level: float | None = None) -> dict[str, Any]:
+        """Summary numbers (see the module docstring)."""
+        a = self.arrays()
+        n = len(self)
+        dt = self.step_duration()
+        t = a.get("t", np.zeros(0))
+        m: dict[str, Any] = {"steps": n, "dt": dt, "duration": n * dt}
+        dcols = [k for k in self._columns if k.startswith("d_") and k not in self._info_keys]
+        if dcols and n:
+            D = np.stack([a[k] for k in dcols], axis=1)
+            dmin_row = np.nanmin(np.where(np.isnan(D), np.inf, D), axis=1)
+            i = int(np.argmin(dmin_row))
+            j = int(np.argmin(np.where(np.isnan(D[i]), np.inf, D[i])))
+            m.update(min_distance=float(dmin_row[i]), min_distance_time=float(t[i]),
+                     min_distance_object=dcols[j][2:])
+        else:
+            dmin_row = np.full(n, np.inf)
+            m.update(min_distance=math.inf, min_distance_time=None, min_distance_object=None)
+        ccols = [k for k in self._columns if k.startswith("contact_") and k not in self._info_keys]
+        touching = dmin_row <= 0.0
+        for k in ccols:
+            touching = touching | (np.nan_to_num(a[k]) > 0.5)
+        m["collision"] = bool(np.any(touching))
+        m["first_contact_time"] = float(t[np.argmax(touching)]) if m["collision"] else None
+        if danger_distance is not None:
+            m["time_in_danger_distance"] = float(np.count_nonzero(dmin_row < danger_distance) * dt)
+        if emergency_distance is not None:
+            m["time_in_emergency_distance"] = float(np.count_nonzero(dmin_row < emergency_distance) * dt)
+        if danger_key is not None:
+            if danger_key not in a:
+                raise KeyError(f"danger_key={danger_key!r}: no such column (columns: {self.columns})")
+            v = a[danger_key]
+            if danger_level is not None:
+                m["time_in_danger"] = float(np.count_nonzero(v >= danger_level) * dt)
+            if emergency_level is not None:
+                m["time_in_emergency"] = float(np.count_nonzero(v >= emergency_level) * dt)
+        DQ = self.matrix("dq")
+        if DQ.size:
+            flat = int(np.nanargmax(np.abs(DQ)))
+            m["max_joint_speed"] = float(np.abs(DQ).flat[flat])
+            m["max_joint_speed_joint"] = flat % DQ.shape[1]
+        ct = a.get("control_time")
+        if ct is not None and np.any(np.isfinite(ct)):
+            ct = ct[np.isfinite(ct)]
+            m.update(control_time_mean=float(np.mean(ct)), control_time_p99=float(np.percentile(ct, 99)),
+                     control_time_max=float(np.max(ct)))
+        return m
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
