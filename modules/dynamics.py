@@ -30,10 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import lie
 from .mass_matrix import mass_matrix, mass_matrix_derivative, mass_matrix_inverse_derivative
 from .tree import JointTree
-from .tree_kinematics import base_gravity, kinematics, rotor_axes, rotor_data
+from .tree_kinematics import ad_batch, base_gravity, coad_batch, kinematics, rotor_axes, rotor_data
 
 __all__ = [
     "ROTOR_MODELS",
@@ -67,35 +66,39 @@ def _rnea(tree: JointTree, q, dq, ddq, rotor_model: str, with_gravity: bool) -> 
     dV_base = np.zeros(6)
     if with_gravity:
         dV_base[3:] = -base_gravity(tree)
+    adA = ad_batch(A)  # [V, A] = -[ad_A] V
     # Forward iteration (Lynch & Park 8.50-8.51): V_i = Ad V_λ + A q̇, V̇_i = Ad V̇_λ + [V_i, A] q̇ + A q̈
     for i in range(n):
         p = int(parents[i])
         Ad = kin.ad_to_child[i]
-        Vp, dVp = (np.zeros(6), dV_base) if p < 0 else (V[p], dV[p])
-        V[i] = Ad @ Vp + A[i] * dq[i]
-        dV[i] = Ad @ dVp + (lie.ad(V[i]) @ A[i]) * dq[i] + A[i] * ddq[i]
+        if p < 0:
+            V[i] = A[i] * dq[i]
+            dV[i] = Ad @ dV_base + A[i] * ddq[i]
+        else:
+            V[i] = Ad @ V[p] + A[i] * dq[i]
+            dV[i] = Ad @ dV[p] - (adA[i] @ V[i]) * dq[i] + A[i] * ddq[i]
     # Backward iteration (8.52-8.53): F_i = Σ_c Ad_{T_c,i}ᵀ F_c + G_i V̇_i - ad_{V_i}ᵀ G_i V_i
-    F = np.einsum("nab,nb->na", tree.inertias, dV)
-    GV = np.einsum("nab,nb->na", tree.inertias, V)
-    F -= np.einsum("nba,nb->na", np.array([lie.ad(v) for v in V]), GV)
-    tau = np.empty(n)
+    G = tree.inertias
+    F = np.einsum("nab,nb->na", G, dV) - coad_batch(V, np.einsum("nab,nb->na", G, V))
     r, I_rot = rotor_data(tree)
-    axes = rotor_axes(tree) if rotor_model == "full" else None
+    full = rotor_model == "full"
+    axes = rotor_axes(tree) if full else None
     for i in range(n - 1, -1, -1):
-        tau[i] = A[i] @ F[i]
         p = int(parents[i])
-        if p >= 0:
-            F[p] += kin.ad_to_child[i].T @ F[i]
-        if rotor_model == "armature":
-            tau[i] += r[i] ** 2 * I_rot[i] * ddq[i]
-        elif rotor_model == "full" and I_rot[i] != 0.0:
-            a = axes[i]
-            w_p, dw_p = (np.zeros(3), np.zeros(3)) if p < 0 else (V[p, :3], dV[p, :3])
-            s, ds = r[i] * dq[i], r[i] * ddq[i]
-            # rotor: a·N_rotor = I_rot (a·ω̇_λ + ṡ); extra moment on λ(i): I_rot (ṡ a + s ω_λ × a)
-            tau[i] += r[i] * I_rot[i] * (a @ dw_p + ds)
-            if p >= 0:
-                F[p, :3] += I_rot[i] * (ds * a + s * np.cross(w_p, a))
+        if p < 0:
+            continue
+        if full and I_rot[i] != 0.0:
+            # extra moment of the spinning rotor i on its parent link: I_rot (ṡ a + s ω_λ × a)
+            a, w_p = axes[i], V[p, :3]
+            F[p, :3] += I_rot[i] * r[i] * (ddq[i] * a + dq[i] * np.cross(w_p, a))
+        F[p] += kin.ad_to_child[i].T @ F[i]
+    tau = np.einsum("na,na->n", A, F)
+    if rotor_model == "armature":
+        tau += r**2 * I_rot * ddq
+    elif full:
+        # r times the rotor's axial moment a·N_rotor = I_rot (a·ω̇_λ + r q̈); ω̇_base = 0
+        dw_parent = np.where((parents >= 0)[:, None], dV[parents, :3], 0.0)
+        tau += r * I_rot * (np.einsum("na,na->n", axes, dw_parent) + r * ddq)
     return tau
 
 

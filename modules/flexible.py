@@ -36,9 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import lie
 from .tree import JointTree
-from .tree_kinematics import base_gravity, kinematics
+from .tree_kinematics import ad_batch, base_gravity, coad_batch, kinematics
 
 _BINOM = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
 
@@ -57,17 +56,14 @@ class FlexibleInverseDynamics:
     link_wrenches: np.ndarray  # F_iL in {i}
 
 
-def _transport_operators(A: np.ndarray, qd: tuple[float, float, float]) -> list[np.ndarray]:
-    """D_0..D_3 of the module docstring for screw A and (q̇, q̈, q⃛)."""
-    a = lie.ad(A)
+def _transport_operators(A: np.ndarray, d1, d2, d3) -> np.ndarray:
+    """D_0..D_3 of the module docstring for all joints: (4, n, 6, 6), from screws and (q̇, q̈, q⃛)."""
+    a = ad_batch(A)
     a2 = a @ a
-    d1, d2, d3 = qd
-    return [
-        np.eye(6),
-        -d1 * a,
-        -d2 * a + d1**2 * a2,
-        -d3 * a + 3.0 * d1 * d2 * a2 - d1**3 * (a2 @ a),
-    ]
+    a3 = a2 @ a
+    d1, d2, d3 = (x[:, None, None] for x in (d1, d2, d3))
+    eye = np.broadcast_to(np.eye(6), a.shape)
+    return np.stack([eye, -d1 * a, -d2 * a + d1**2 * a2, -d3 * a + 3.0 * d1 * d2 * a2 - d1**3 * a3])
 
 
 def link_wrench_derivatives(tree: JointTree, q, dq, ddq, d3q, d4q) -> np.ndarray:
@@ -83,18 +79,17 @@ def link_wrench_derivatives(tree: JointTree, q, dq, ddq, d3q, d4q) -> np.ndarray
     V = np.zeros((4, n, 6))  # V^(0..3)
     base = np.zeros((4, 6))
     base[1, 3:] = -base_gravity(tree)
-    D = []
+    D = _transport_operators(A, qs[1], qs[2], qs[3])
     for i in range(n):
         p = int(tree.parents[i])
         Vp = base if p < 0 else V[:, p]
         U = Vp @ kin.ad_to_child[i].T  # U_m = Ad V_p^(m)
-        Di = _transport_operators(A[i], (qs[1][i], qs[2][i], qs[3][i]))
-        D.append(Di)
+        Di = D[:, i]
         for k in range(4):
             V[k, i] = sum(c * (Di[j] @ U[k - j]) for j, c in enumerate(_BINOM[k])) + A[i] * qs[k + 1][i]
     G = tree.inertias
     GV = np.einsum("nab,knb->kna", G, V)
-    adT = lambda X, Y: np.einsum("nba,nb->na", np.array([lie.ad(x) for x in X]), Y)  # noqa: E731
+    adT = coad_batch
     F = np.empty((3, n, 6))
     F[0] = GV[1] - adT(V[0], GV[0])
     F[1] = GV[2] - adT(V[1], GV[0]) - adT(V[0], GV[1])
@@ -105,7 +100,7 @@ def link_wrench_derivatives(tree: JointTree, q, dq, ddq, d3q, d4q) -> np.ndarray
             continue
         AdT = kin.ad_to_child[c].T
         for k in range(3):
-            F[k, p] += AdT @ sum(b * (D[c][j].T @ F[k - j, c]) for j, b in enumerate(_BINOM[k]))
+            F[k, p] += AdT @ sum(b * (D[j, c].T @ F[k - j, c]) for j, b in enumerate(_BINOM[k]))
     return F
 
 

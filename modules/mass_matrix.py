@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import lie
 from .tree import JointTree
-from .tree_kinematics import ancestor_matrix, kinematics, rotor_axes, rotor_data
+from .tree_kinematics import adjoint_batch, ancestor_matrix, kinematics, rotor_axes, rotor_data
 
 
 def _check(rotor_model: str) -> None:
@@ -38,8 +37,8 @@ def block_jacobian(tree: JointTree, q) -> np.ndarray:
     """A of (A.2.13) for a tree, as an (n, n, 6) array: [i, j] = J_j^i (zero unless j ⪯ i)."""
     q = np.asarray(q, dtype=float).reshape(tree.dof)
     kin = kinematics(tree, q)
-    ad_base = np.array([lie.adjoint(T) for T in kin.poses])  # Ad_{T_{0,i}}
-    ad_inv = np.array([lie.adjoint(lie.inverse(T)) for T in kin.poses])  # Ad_{T_{i,0}}
+    ad_base = adjoint_batch(kin.poses)  # Ad_{T_{0,i}}
+    ad_inv = adjoint_batch(kin.poses, inverse=True)  # Ad_{T_{i,0}}
     S = np.einsum("jab,jb->ja", ad_base, tree.screws)  # spatial screws Ad_{T_{0,j}} A_j
     A = np.einsum("iab,jb->ija", ad_inv, S)
     return A * ancestor_matrix(tree)[:, :, None]

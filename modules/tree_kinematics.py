@@ -27,19 +27,64 @@ class TreeKinematics:
     poses: np.ndarray  # (n, 4, 4) T_{base,i}
 
 
+def skew_batch(w: np.ndarray) -> np.ndarray:
+    """[ω] of (A.2.4) for stacked vectors (..., 3) -> (..., 3, 3)."""
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
+
+
+def screw_exp_batch(screws: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """e^{[A_i] θ_i} (A.2.2) for unit screws (n, 6); ω = 0 (prismatic) needs no special case."""
+    K = skew_batch(screws[:, :3])
+    K2 = K @ K
+    s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
+    T = np.zeros((len(theta), 4, 4))
+    T[:, :3, :3] = np.eye(3) + s * K + (1.0 - c) * K2
+    P = theta[:, None, None] * np.eye(3) + (1.0 - c) * K + (theta[:, None, None] - s) * K2
+    T[:, :3, 3] = np.einsum("nab,nb->na", P, screws[:, 3:])
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def adjoint_batch(T: np.ndarray, inverse: bool = False) -> np.ndarray:
+    """[Ad_T] (or [Ad_{T⁻¹}]) for stacked poses (n, 4, 4), twists (ω, v)."""
+    R, p = T[:, :3, :3], T[:, :3, 3]
+    if inverse:
+        R = np.swapaxes(R, 1, 2)
+        p = -np.einsum("nab,nb->na", R, p)
+    Ad = np.zeros((len(T), 6, 6))
+    Ad[:, :3, :3] = R
+    Ad[:, 3:, 3:] = R
+    Ad[:, 3:, :3] = skew_batch(p) @ R
+    return Ad
+
+
+def ad_batch(V: np.ndarray) -> np.ndarray:
+    """[ad_V] for stacked twists (n, 6)."""
+    out = np.zeros((len(V), 6, 6))
+    W = skew_batch(V[:, :3])
+    out[:, :3, :3] = W
+    out[:, 3:, 3:] = W
+    out[:, 3:, :3] = skew_batch(V[:, 3:])
+    return out
+
+
+def coad_batch(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """[ad_V]ᵀ F for stacked twists V = (ω, v) and wrenches F = (m, f): (-ω×m - v×f, -ω×f)."""
+    w, v, m, f = V[:, :3], V[:, 3:], F[:, :3], F[:, 3:]
+    return -np.concatenate([np.cross(w, m) + np.cross(v, f), np.cross(w, f)], axis=1)
+
+
 def kinematics(tree: JointTree, q: np.ndarray) -> TreeKinematics:
     """Forward kinematics (A.2.5) in the base frame, link by link."""
-    n = tree.dof
-    local = np.empty((n, 4, 4))
-    ad_child = np.empty((n, 6, 6))
-    poses = np.empty((n, 4, 4))
-    for i in range(n):
-        T = tree.home[i] @ lie.screw_exp(tree.screws[i], float(q[i]))
-        local[i] = T
-        ad_child[i] = lie.adjoint(lie.inverse(T))
-        p = int(tree.parents[i])
-        poses[i] = T if p < 0 else poses[p] @ T
-    return TreeKinematics(local, ad_child, poses)
+    q = np.asarray(q, dtype=float).reshape(tree.dof)
+    local = tree.home @ screw_exp_batch(tree.screws, q)
+    poses = np.empty_like(local)
+    for i, p in enumerate(tree.parents):
+        poses[i] = local[i] if p < 0 else poses[p] @ local[i]
+    return TreeKinematics(local, adjoint_batch(local, inverse=True), poses)
 
 
 def ancestor_matrix(tree: JointTree) -> np.ndarray:

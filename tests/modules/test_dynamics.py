@@ -114,6 +114,20 @@ def test_mass_matrix_derivative_finite_differences(name, rotor_model):
         assert np.abs(dMinv - fdinv).max() / np.abs(fdinv).max() < 1e-6
 
 
+def test_mass_matrix_derivative_against_pinocchio_rnea_derivatives(tree):
+    """Column j of ∂M/∂q_k is ∂(M e_j)/∂q_k = ∂RNEA(q, 0, e_j)/∂q_k without gravity."""
+    model = tree_to_pinocchio(tree)
+    model.gravity = pin.Motion.Zero()
+    data = model.createData()
+    n = tree.dof
+    for q, _, _ in states(tree, 2, seed=8):
+        dM = dyn.mass_matrix_derivative(tree, q)
+        for j, e in enumerate(np.eye(n)):
+            pin.computeRNEADerivatives(model, data, q, np.zeros(n), e)
+            assert np.abs(dM[:, :, j] - data.dtau_dq.T).max() < 1e-9
+        assert n == 1 or np.abs(dM).max() > 1e-2
+
+
 @pytest.mark.parametrize("rotor_model", dyn.ROTOR_MODELS)
 def test_mass_matrix_and_energy_identity_per_rotor_model(tree, rotor_model):
     """M from (A.2.12) equals the RNEA's q̈-columns, and q̇ᵀ c = ½ q̇ᵀ Ṁ q̇ (power balance).
