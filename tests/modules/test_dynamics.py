@@ -224,3 +224,16 @@ def test_unknown_rotor_model_is_rejected():
         dyn.inverse_dynamics(tree, np.zeros(2), np.zeros(2), np.zeros(2), rotor_model="fancy")
     with pytest.raises(ValueError, match="rotor_model"):
         dyn.mass_matrix(tree, np.zeros(2), rotor_model="fancy")
+
+
+@pytest.mark.parametrize("name", ["modman6", "modman7"])
+def test_assembled_modman_arms_against_pinocchio(name):
+    assemble = pytest.importorskip("modules").__dict__.get("assemble")
+    if assemble is None:
+        pytest.skip("modules.assemble not available")
+    tree = assemble(name).tree
+    model = tree_to_pinocchio(tree)
+    data = model.createData()
+    for q, dq, ddq in states(tree, 2, seed=12):
+        assert np.abs(dyn.mass_matrix(tree, q) - pin_mass_matrix(model, data, q)).max() < 1e-9
+        assert np.abs(dyn.inverse_dynamics(tree, q, dq, ddq) - pin.rnea(model, data, q, dq, ddq)).max() < 1e-9
