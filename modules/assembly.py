@@ -228,9 +228,9 @@ def assemble_codes(chains: list[list[ConnectionCode]], catalog: Catalog | None =
             a, X = frames[f"{label}_{m.ports[node.child_ports[0]].name}"]
         else:
             continue
-        name = "tool" if t_no == 0 else f"tool_{t_no + 1}"
-        frames[name] = (a, X)
-        tool_names.append(name)
+        tool_name = "tool" if t_no == 0 else f"tool_{t_no + 1}"
+        frames[tool_name] = (a, X)
+        tool_names.append(tool_name)
     for i in range(len(joints)):
         frames[f"link{i + 1}"] = (i, np.eye(4))
     if not joints:

@@ -262,7 +262,7 @@ def _build(spec: ModuleSpec, doc: LocatedYaml) -> Module:
 
     branches = {}
     for digit, b in spec.branches.items():
-        loc = ("branches", digit)
+        loc = ("branches", str(digit))
         if not 0 <= digit <= 9:
             raise _fail(doc, loc, "a tree (branch) ID is one digit 0-9", digit)
         for role in ("parent", "child"):

@@ -77,7 +77,7 @@ def robot_to_pinocchio(robot) -> pin.Model:
     model = tree_to_pinocchio(tree, robot.joint_names)
     offsets = [axis_point(s) for s in tree.screws]
     for name, (attach, X) in robot.frames.items():
-        if name.startswith("link") and name[4:].isdigit():
+        if name.startswith("link") and name[4:].isdigit() and 1 <= int(name[4:]) <= tree.dof:
             continue  # added by tree_to_pinocchio
         if attach < 0:
             parent, T = 0, tree.base_pose @ X

@@ -71,8 +71,9 @@ def format_chain(codes: list[ConnectionCode]) -> str:
 
 
 def looks_like_code_chain(text: str) -> bool:
-    """True when the text is meant as codes (all tokens start with a digit)."""
-    return all(t.strip()[:1].isdigit() for t in text.split("-"))
+    """True when the text is meant as codes (every non-empty token starts with a digit)."""
+    tokens = [t.strip() for t in text.split("-") if t.strip()]
+    return bool(tokens) and all(t[:1].isdigit() for t in tokens)
 
 
 def parse_name_chain(chain: str, catalog, default_tree: int | None = None) -> list[ConnectionCode]:

@@ -55,9 +55,10 @@ class LocatedYaml:
             key = loc[:n]
             if key in self._lines:
                 return self._lines[key]
-            alt = tuple(str(k) if isinstance(k, int) else k for k in key)
-            if alt in self._lines:
-                return self._lines[alt]
+            for alt in (tuple(str(k) for k in key),
+                        tuple(int(k) if isinstance(k, str) and k.isdigit() else k for k in key)):
+                if alt in self._lines:
+                    return self._lines[alt]
         return None
 
     def where(self, loc: tuple) -> str:
