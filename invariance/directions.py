@@ -1,0 +1,79 @@
+"""Target directions u_tar of the safety measures: constant, or from a repulsive potential.
+
+With a repulsive potential V_r(x_rel), x_rel = x_sc(q) - x_obj, the direction is (4.4.45)-(4.4.47)
+
+    ψ = ∂V_r/∂x_sc,   u_tar = ψ/‖ψ‖,
+    ∂u_tar/∂q_k = (I/‖ψ‖ - ψψᵀ/‖ψ‖³) ∂²V_r/∂x_sc² R_sc J^c_{v,k},
+
+where R_sc J^c_{v,k} is the k-th column of the world-aligned translational Jacobian of the point.
+Directions live in the world-aligned axes of :mod:`invariance.control_points`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .manipulability import ManipulabilityState, TRANSLATIONAL
+from .measure import VALUE_FLOOR, Status
+
+
+@dataclass(frozen=True)
+class TargetDirection:
+    """u (P, m) unit vectors, du (P, n, m) with du[p, k] = ∂u_p/∂q_k, status (P,)."""
+
+    u: np.ndarray
+    du: np.ndarray
+    status: np.ndarray
+
+
+def constant_direction(state: ManipulabilityState, u) -> TargetDirection:
+    """A q-independent direction, one (m,) for all points or (P, m); normalized here."""
+    P, m, n = state.A.shape[0], state.m, state.n
+    u = np.broadcast_to(np.asarray(u, dtype=float), (P, m))
+    nu = np.linalg.norm(u, axis=-1)
+    if np.any(nu <= VALUE_FLOOR):
+        raise ValueError("constant target direction must be non-zero")
+    return TargetDirection(u=u / nu[:, None], du=np.zeros((P, n, m)), status=np.zeros(P, dtype=np.int8))
+
+
+class InverseDistance:
+    """V_r = 1/‖x_rel‖ (4.4.41): value, gradient ψ and Hessian in x_rel, batched (P, 3)."""
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        return 1.0 / np.maximum(np.linalg.norm(x, axis=-1), VALUE_FLOOR)
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        r = np.maximum(np.linalg.norm(x, axis=-1), VALUE_FLOOR)[:, None]
+        return -x / r**3
+
+    def hessian(self, x: np.ndarray) -> np.ndarray:
+        r = np.maximum(np.linalg.norm(x, axis=-1), VALUE_FLOOR)[:, None, None]
+        return 3.0 * x[:, :, None] * x[:, None, :] / r**5 - np.eye(3)[None] / r**3
+
+
+def repulsive_direction(state: ManipulabilityState, obstacles, potential=None) -> TargetDirection:
+    """u_tar = ψ/‖ψ‖ of (4.4.45) and its q-derivative (4.4.46)-(4.4.47), translational Φ only.
+
+    ``obstacles``: (3,) or (P, 3) world positions x_obj (one per control point). ``potential``
+    has ``gradient(x_rel)`` and ``hessian(x_rel)`` (default :class:`InverseDistance`). Where
+    ψ = 0 (e.g. x_rel = 0) the direction is UNDEFINED: u is set to (1, 0, 0), du to 0.
+    """
+    if state.selection is not TRANSLATIONAL:
+        raise ValueError("a repulsive target direction needs the translational selection Φ = (0 I)")
+    potential = potential or InverseDistance()
+    pos = state.kin.positions
+    x = pos - np.broadcast_to(np.asarray(obstacles, dtype=float), pos.shape)
+    psi = potential.gradient(x)
+    H = potential.hessian(x)
+    npsi = np.linalg.norm(psi, axis=-1)
+    undef = (npsi <= 1e-150) | (np.linalg.norm(x, axis=-1) <= VALUE_FLOOR)
+    npsi_s = np.where(undef, 1.0, npsi)
+    u = np.where(undef[:, None], np.array([1.0, 0.0, 0.0]), psi / npsi_s[:, None])
+    Jv = state.kin.jacobians[:, 3:]  # (P, 3, n) world-aligned
+    dpsi = H @ Jv  # (P, 3, n) (4.4.47)
+    proj = (np.eye(3)[None] - u[:, :, None] * u[:, None, :]) / npsi_s[:, None, None]  # (4.4.46)
+    du = np.swapaxes(proj @ dpsi, -1, -2)  # (P, n, 3)
+    du = np.where(undef[:, None, None], 0.0, du)
+    status = np.where(undef, int(Status.UNDEFINED), int(Status.OK)).astype(np.int8)
+    return TargetDirection(u=u, du=du, status=status)
