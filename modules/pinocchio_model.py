@@ -40,8 +40,23 @@ def _inertia(G: np.ndarray) -> pin.Inertia:
     return pin.Inertia(m, c, I_c)
 
 
-def tree_to_pinocchio(tree: JointTree, joint_names: list[str] | None = None) -> pin.Model:
-    """Pinocchio model with one 1-dof joint per tree joint, in the same order (q is shared)."""
+def check_depth_first(tree: JointTree) -> None:
+    """Raise ValueError unless each joint's parent is an ancestor-or-self of the previous joint."""
+    for i in range(1, tree.dof):
+        p = int(tree.parents[i])
+        if p >= 0 and p not in tree.ancestors(i - 1):
+            raise ValueError(f"joint {i} (parent {p}) breaks depth-first order, which Pinocchio requires")
+
+
+def tree_to_pinocchio(tree: JointTree, joint_names: list[str] | None = None, *,
+                      require_depth_first: bool = True) -> pin.Model:
+    """Pinocchio model with one 1-dof joint per tree joint, in the same order (q is shared).
+
+    Pinocchio requires depth-first numbering (every subtree's joints consecutive): its CRBA is
+    silently wrong otherwise, so such a tree is refused unless `require_depth_first` is False
+    (RNEA and ABA are still right then)."""
+    if require_depth_first:
+        check_depth_first(tree)
     model = pin.Model()
     model.gravity = pin.Motion(np.concatenate([tree.gravity, np.zeros(3)]))
     offsets = [axis_point(s) for s in tree.screws]

@@ -156,6 +156,50 @@ class Robot:
         p = T[:3, 3] if point is None else T[:3, :3] @ np.asarray(point, float) + T[:3, 3]
         return kinematics.point_jacobian(self.tree, q, attach, p, poses)
 
+    # ---------------------------------------------------------------- dynamics (section 3.3, A.2)
+    def mass_matrix(self, q, *, rotor_model: str = "armature") -> np.ndarray:
+        """M(q) = Aᵀ G A (A.2.12) plus the rotors (Lynch & Park 8.9.3; "armature" adds r² I_rot)."""
+        from .mass_matrix import mass_matrix
+
+        return mass_matrix(self.tree, self._q(q), rotor_model=rotor_model)
+
+    def mass_matrix_derivative(self, q, *, rotor_model: str = "armature") -> np.ndarray:
+        """∂M/∂q_k for all k, (dof, dof, dof) with [k] = ∂M/∂q_k, by (A.2.12)-(A.2.16)."""
+        from .mass_matrix import mass_matrix_derivative
+
+        return mass_matrix_derivative(self.tree, self._q(q), rotor_model=rotor_model)
+
+    def coriolis(self, q, dq, *, rotor_model: str = "armature") -> np.ndarray:
+        """The vector c(q, dq) of (A.2.11)."""
+        from .dynamics import coriolis
+
+        return coriolis(self.tree, self._q(q), self._q(dq), rotor_model=rotor_model)
+
+    def gravity(self, q, *, rotor_model: str = "armature") -> np.ndarray:
+        """g(q) of (A.2.11)."""
+        from .dynamics import gravity
+
+        return gravity(self.tree, self._q(q), rotor_model=rotor_model)
+
+    def inverse_dynamics(self, q, dq, ddq, *, rotor_model: str = "armature") -> np.ndarray:
+        """τ = M q̈ + c + g by recursive Newton-Euler (Lynch & Park 8.9.3 with rotors)."""
+        from .dynamics import inverse_dynamics
+
+        return inverse_dynamics(self.tree, self._q(q), self._q(dq), self._q(ddq), rotor_model=rotor_model)
+
+    def forward_dynamics(self, q, dq, tau, *, rotor_model: str = "armature") -> np.ndarray:
+        """q̈ = M⁻¹ (τ - c - g)."""
+        from .dynamics import forward_dynamics
+
+        return forward_dynamics(self.tree, self._q(q), self._q(dq), self._q(tau), rotor_model=rotor_model)
+
+    def flexible_inverse_dynamics(self, q, dq, ddq, d3q, d4q, **kwargs):
+        """Motor torques, motor angles and rates of a robot with flexible joints (section 3.4)."""
+        from .flexible import flexible_inverse_dynamics
+
+        return flexible_inverse_dynamics(self.tree, self._q(q), self._q(dq), self._q(ddq), self._q(d3q),
+                                         self._q(d4q), **kwargs)
+
     # ---------------------------------------------------------------- export
     def to_urdf(self, path=None) -> str:
         """URDF text (and file, if `path`): loadable by Pinocchio and by PyBullet (with
@@ -207,6 +251,8 @@ class Robot:
                 for m in self.modules
             ],
             "tool_pose": self.tool_pose(np.zeros(self.dof)).tolist(),
+            "reflected_rotor_inertia": self.tree.reflected_rotor_inertias.tolist(),
+            "mass_matrix_q0": self.mass_matrix(np.zeros(self.dof)).tolist(),
         }
 
 

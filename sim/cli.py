@@ -43,6 +43,9 @@ def cmd_assemble(args) -> int:
     print(f"tool pose at q = 0 ({robot.tool_frames[0]}):")
     for row in T:
         print("  [" + "  ".join(f"{v:8.4f}" for v in row) + "]")
+    print("mass matrix at q = 0 (kg m², with reflected rotor inertias):")
+    for row in summary["mass_matrix_q0"]:
+        print("  [" + "  ".join(f"{v:8.4f}" for v in row) + "]")
     if args.urdf:
         print(f"URDF written to {args.urdf}")
     return 0

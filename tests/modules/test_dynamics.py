@@ -77,7 +77,9 @@ def test_non_depth_first_tree():
         tree.parents[i] in [i - 1, *tree.ancestors(i - 1)[:-1], -1] for i in range(1, tree.dof)
     )
     assert not order_is_dfs  # the seed gives a subtree with non-contiguous indices
-    model = tree_to_pinocchio(tree)
+    with pytest.raises(ValueError, match="depth-first"):
+        tree_to_pinocchio(tree)  # CRBA would be silently wrong
+    model = tree_to_pinocchio(tree, require_depth_first=False)
     data = model.createData()
     for q, dq, _ in states(tree, 2):
         zero = np.zeros(tree.dof)
