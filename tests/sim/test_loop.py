@@ -1,0 +1,139 @@
+"""Control loop: call order, objects state, timing, progress, recording; assembled robots."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from sim.loop import run_loop
+from sim.measurements import Measurer
+from sim.objects import Line, SimObject, Sphere, Static
+from sim.recorder import Recorder
+from sim.world import World
+
+from . import arm_urdf as A
+
+
+def test_loop_order_objects_state_and_recording(make_world):
+    w = make_world(q0=[0.0, 0.0, -0.5])
+    ball = SimObject("ball", Sphere(0.05), Line((1.0, 0.0, 0.5), (-1.0, 0.0, 0.0), speed=0.2))
+    calls = []
+    v = np.array([0.1, -0.2, 0.3])
+
+    def controller(t, q, dq, objects):
+        calls.append((t, q.copy(), dq.copy(), objects["ball"]))
+        return v, {"V_r": 2.0 * t, "active": [0] if t > 0.05 else []}
+
+    rec = Recorder()
+    progress = []
+    res = run_loop(w, [ball], controller, 0.1, rec, progress=lambda k, n, t: progress.append((k, n, t)),
+                   measurer=Measurer(w, {"tip": "tool"}), progress_every=30)
+    assert res.steps == 100 == len(calls) == len(rec)
+    assert [p[0] for p in progress] == [30, 60, 90, 100] and progress[-1][1] == 100
+    for k, (t, q, dq, obj) in enumerate(calls):
+        assert t == k * 1e-3
+        np.testing.assert_allclose(q, [0.0, 0.0, -0.5] + v * t, atol=1e-14)  # state before command k
+        np.testing.assert_allclose(obj.position, [1.0 - 0.2 * t, 0.0, 0.5], atol=1e-15)
+        np.testing.assert_allclose(obj.velocity, [-0.2, 0.0, 0.0])
+        assert obj.name == "ball" and obj.shape == Sphere(0.05)
+    a = rec.arrays()
+    np.testing.assert_array_equal(a["t"], [c[0] for c in calls])
+    np.testing.assert_array_equal(rec.matrix("q"), np.array([c[1] for c in calls]))
+    np.testing.assert_array_equal(rec.matrix("u"), np.tile(v, (100, 1)))
+    np.testing.assert_array_equal(a["V_r"], 2.0 * a["t"])
+    assert a["active"][51] == "0" and a["active"][10] == ""
+    # distances: the sphere-sphere pair with link3 dominates here (checked against the analytic one)
+    for k in (0, 50, 99):
+        exact = min(A.sphere_distances(calls[k][1], calls[k][3].position, 0.05).values())
+        assert a["d_ball"][k] == pytest.approx(exact, abs=1e-5)
+    tip = A.link_frames(calls[99][1])["tool"][:3, 3]
+    np.testing.assert_allclose([a[f"p_tip_{x}"][99] for x in "xyz"], tip, atol=1e-12)
+    assert rec.dt == w.dt
+    assert np.all(a["control_time"] > 0)
+
+
+def test_loop_measures_the_controllers_wall_time(make_world):
+    w = make_world()
+
+    def slow(t, q, dq, objects):
+        time.sleep(2e-3)
+        return np.zeros(3), None
+
+    rec = Recorder()
+    res = run_loop(w, [], slow, 0.01, rec)
+    m = rec.metrics()
+    assert 2e-3 <= m["control_time_mean"] < 2e-2
+    assert res.controller_time == pytest.approx(np.sum(rec.arrays()["control_time"]), rel=1e-12)
+    assert res.wall_time >= res.controller_time
+
+
+def test_collision_is_detected_in_a_run(make_world):
+    """A ball moving straight onto link3's sphere: contact when the centres are 0.09 apart."""
+    w = make_world(q0=[0.0, -0.5, 0.5])
+    centre3 = (A.link_frames(w.q)["link3"] @ np.array([0.1, 0.0, 0.0, 1.0]))[:3]
+    start = centre3 + (0.0, 0.0, 0.3)
+    ball = SimObject("ball", Sphere(0.05), Line(start, (0.0, 0.0, -1.0), speed=0.5))
+    hold = SimObject("wall", Sphere(0.05), Static((3.0, 0.0, 0.0)))
+    rec = Recorder()
+    run_loop(w, [ball, hold], lambda t, q, dq, o: (np.zeros(3), None), 0.6, rec, measurer=Measurer(w, max_distance=0.5))
+    m = rec.metrics(danger_distance=0.1, emergency_distance=0.02)
+    # link3's sphere is the closest shape throughout: d(t) = 0.21 - 0.5 t, rows t = 0 .. 0.599 s
+    d = 0.21 - 0.5 * rec.arrays()["t"]
+    np.testing.assert_allclose(rec.arrays()["d_ball"], d, atol=1e-12)
+    assert m["collision"] is True
+    assert m["first_contact_time"] == pytest.approx(0.42, abs=1.01e-3)
+    assert m["min_distance"] == pytest.approx(0.21 - 0.5 * 0.599, abs=1e-12)
+    assert m["min_distance_object"] == "ball" and m["min_distance_time"] == pytest.approx(0.599)
+    assert m["time_in_danger_distance"] == pytest.approx(0.6 - 0.22, abs=1.01e-3)  # d < 0.1 after 0.22 s
+    assert m["time_in_emergency_distance"] == pytest.approx(0.6 - 0.38, abs=1.01e-3)  # d < 0.02 after 0.38 s
+    assert np.isinf(rec.arrays()["d_wall"]).all()  # beyond max_distance
+
+
+def test_world_step_cost(make_world):
+    """Not a benchmark: guards against a slow world (a step with 2 objects and 2 points)."""
+    w = make_world()
+    objs = [SimObject("a", Sphere(0.05), Static((0.5, 0.0, 0.5))),
+            SimObject("b", Sphere(0.05), Line((0.5, 0.5, 0.5), (0, -1, 0), 0.1))]
+    res = run_loop(w, objs, lambda t, q, dq, o: (np.full(3, 0.1), {"V_r": 0.0}), 1.0, Recorder(),
+                   measurer=Measurer(w, {"tip": "tool", "elbow": "link2"}))
+    assert res.world_step_time < 2e-3
+
+
+ASSEMBLED = ["indy7", "modman6", "planar2"]
+
+
+@pytest.mark.parametrize("name", ASSEMBLED)
+def test_assembled_robot_in_the_world(name, tmp_path):
+    modules = pytest.importorskip("modules")
+    if not hasattr(modules, "assemble"):
+        pytest.skip("modules.assemble not available yet")
+    from modules.urdf import urdf_link_frame_offsets
+
+    robot = modules.assemble(name)
+    path = tmp_path / f"{name}.urdf"
+    robot.to_urdf(path)
+    with World(path) as w:
+        assert w.dof == robot.dof
+        assert [j.name for j in w.joints] == robot.joint_names
+        np.testing.assert_allclose(w.lower, robot.lower_limits)
+        np.testing.assert_allclose(w.upper, robot.upper_limits)
+        np.testing.assert_allclose(w.velocity_limits, robot.velocity_limits)
+        rng = np.random.default_rng(1)
+        worst = 0.0
+        for _ in range(10):
+            q = robot.random_configuration(rng)
+            w.reset(q)
+            for link, off in zip(robot.links, urdf_link_frame_offsets(robot)):
+                p, R = w.link_pose(link.name)  # URDF frame = module link frame shifted onto the axis
+                T = robot.frame_pose(q, link.name)
+                T[:3, 3] += T[:3, :3] @ off
+                worst = max(worst, np.abs(p - T[:3, 3]).max(), np.abs(R - T[:3, :3]).max())
+        assert worst < 1e-9
+        tip = robot.frame_pose(np.zeros(robot.dof), robot.tool_frames[0])[:3, 3]
+        w.reset(np.zeros(robot.dof))
+        ball = SimObject("ball", Sphere(0.05), Line(tip + (0.0, 0.0, 0.4), (0, 0, -1), speed=1.0))
+        rec = Recorder()
+        run_loop(w, [ball], lambda t, q, dq, o: (np.zeros(robot.dof), None), 0.5, rec,
+                 measurer=Measurer(w, {"tip": robot.tool_frames[0]}))
+        assert rec.metrics()["collision"] is True  # the ball ends 0.1 m below the tool point
