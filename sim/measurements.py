@@ -89,6 +89,9 @@ class Measurer:
         self.points = {name: _as_point(p) for name, p in (points or {}).items()}
         for name, p in self.points.items():
             world.link_index(p.link)  # fail early on a wrong link name
+        self._links = sorted({p.link for p in self.points.values()})
+        self._link_rows = [self._links.index(p.link) for p in self.points.values()]
+        self._offsets = [np.asarray(p.offset, dtype=float) for p in self.points.values()]
         self.max_distance = float(max_distance)
         self.contact_distance = float(contact_distance)
         self.point_velocities = point_velocities
@@ -109,7 +112,11 @@ class Measurer:
     def measure(self) -> Measurement:
         """Measure the world at its current state."""
         w = self.world
-        points = {n: w.point_position(p.link, p.offset) for n, p in self.points.items()}
+        points = {}
+        if self.points:
+            pos, rot = w.link_poses(self._links)
+            for (n, p), k, off in zip(self.points.items(), self._link_rows, self._offsets):
+                points[n] = pos[k] + rot[k] @ off
         vels = {n: w.point_velocity(p.link, p.offset) for n, p in self.points.items()} \
             if self.point_velocities else {}
         dists = {name: self.distance(name) for name in w.objects}
