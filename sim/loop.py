@@ -8,8 +8,8 @@ One iteration at time t (t = 0, dt, 2 dt, ... while t < duration):
    ``objects_state`` the objects' :class:`~sim.objects.ObjectState` by name (position, velocity,
    acceleration: what the controller may know); its wall time is measured with
    ``time.perf_counter`` around this call only;
-4. the row (t, q, dq, command, distances, contacts, control points, control time, info) is
-   recorded;
+4. the row (t, q, dq, command, distances, contacts, control points, object positions, control
+   time, info) is recorded;
 5. the world applies the command for dt (:meth:`World.step`).
 
 So row k holds the state at t_k and the command applied on [t_k, t_k + dt).
@@ -83,7 +83,8 @@ def run_loop(world: World, objects: Iterable[SimObject], controller: Controller,
             recorder.record(t, m.q, m.dq, command,
                             distances={n: d.distance for n, d in m.distances.items()},
                             contacts={n: d.contact for n, d in m.distances.items()},
-                            points=m.points, control_time=ct, info=info)
+                            points=m.points, objects={n: s.position for n, s in states.items()},
+                            control_time=ct, info=info)
         world.step(command)
         if progress is not None and ((k + 1) % progress_every == 0 or k + 1 == total):
             progress(k + 1, total, world.time)

@@ -5,7 +5,7 @@ Columns (one row per control step, in order of first appearance):
 - ``t`` [s]; ``q_i``, ``dq_i``, ``u_i`` (command) for joint i = q index;
 - ``d_<object>`` signed robot-object distance [m] (inf = beyond the measurer's max distance),
   ``contact_<object>`` (0/1);
-- ``p_<point>_x|y|z`` control-point world positions [m];
+- ``p_<point>_x|y|z`` control-point world positions [m]; ``o_<object>_x|y|z`` object positions;
 - ``control_time`` wall time of the controller call [s];
 - every controller quantity of the info dict (V_r, mu, omega1, omega2, active constraints, solve
   time, ...): a number or bool -> one column ``<key>``; a numeric numpy array (keep its size
@@ -86,7 +86,8 @@ class Recorder:
 
     def record(self, t: float, q: Sequence[float], dq: Sequence[float], command: Sequence[float] | None = None,
                *, distances: Mapping[str, float] | None = None, contacts: Mapping[str, bool] | None = None,
-               points: Mapping[str, Sequence[float]] | None = None, control_time: float | None = None,
+               points: Mapping[str, Sequence[float]] | None = None,
+               objects: Mapping[str, Sequence[float]] | None = None, control_time: float | None = None,
                info: Mapping[str, Any] | None = None) -> None:
         """Append one row."""
         row: dict[str, Any] = {"t": float(t)}
@@ -101,6 +102,9 @@ class Recorder:
         for name, p in (points or {}).items():
             for axis, x in zip("xyz", np.asarray(p, dtype=float)):
                 row[f"p_{name}_{axis}"] = float(x)
+        for name, p in (objects or {}).items():
+            for axis, x in zip("xyz", np.asarray(p, dtype=float)):
+                row[f"o_{name}_{axis}"] = float(x)
         if control_time is not None:
             row["control_time"] = float(control_time)
         extra: dict[str, Any] = {}

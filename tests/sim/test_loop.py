@@ -8,7 +8,7 @@ import pytest
 
 from sim.loop import run_loop
 from sim.measurements import Measurer
-from sim.objects import Line, SimObject, Sphere, Static
+from sim.objects import Approach, Line, SimObject, Sphere, Static
 from sim.recorder import Recorder
 from sim.world import World
 
@@ -42,6 +42,7 @@ def test_loop_order_objects_state_and_recording(make_world):
     np.testing.assert_array_equal(rec.matrix("q"), np.array([c[1] for c in calls]))
     np.testing.assert_array_equal(rec.matrix("u"), np.tile(v, (100, 1)))
     np.testing.assert_array_equal(a["V_r"], 2.0 * a["t"])
+    np.testing.assert_array_equal(np.stack([a[f"o_ball_{x}"] for x in "xyz"], 1), [c[3].position for c in calls])
     assert a["active"][51] == "0" and a["active"][10] == ""
     # distances: the sphere-sphere pair with link3 dominates here (checked against the analytic one)
     for k in (0, 50, 99):
@@ -137,3 +138,22 @@ def test_assembled_robot_in_the_world(name, tmp_path):
         run_loop(w, [ball], lambda t, q, dq, o: (np.zeros(robot.dof), None), 0.5, rec,
                  measurer=Measurer(w, {"tip": robot.tool_frames[0]}))
         assert rec.metrics()["collision"] is True  # the ball ends 0.1 m below the tool point
+
+
+def test_object_pursuing_a_moving_control_point(make_world):
+    """An Approach whose target is the robot's tool point (position and velocity from the world)."""
+    w = make_world(q0=[0.0, -0.5, 0.5])
+    target = lambda t: (w.point_position("tool"), w.point_velocity("tool"))  # noqa: E731
+    ball = SimObject("ball", Sphere(0.03), Approach((0.8, 0.6, 0.6), target, speed=0.6, stop_distance=0.15))
+    rec = Recorder()
+    run_loop(w, [ball], lambda t, q, dq, o: (np.array([0.8, 0.0, 0.0]), None), 2.0, rec,
+             measurer=Measurer(w, {"tool": "tool"}))
+    a = rec.arrays()
+    tool = np.stack([a[f"p_tool_{x}"] for x in "xyz"], axis=1)
+    ball_p = np.stack([a[f"o_ball_{x}"] for x in "xyz"], axis=1)
+    gap = np.linalg.norm(ball_p - tool, axis=1)
+    assert 0.15 - 1e-9 <= gap[-1] <= 0.15 + 0.6 * w.dt + 0.8 * 0.5 * w.dt  # within a step of the stop
+    assert np.all(np.diff(gap[:200]) < 0)  # closing in
+    # The tool point lies on link3's sphere (0.1 + 0.04 = 0.14 along x), so the measured distance
+    # from the robot to the ball can never exceed |ball - tool| - r_ball.
+    assert np.all(a["d_ball"] <= gap - 0.03 + 1e-9)

@@ -167,3 +167,22 @@ def test_invalid_set_ups_are_rejected(make_world, tmp_path):
         w.step([np.nan, 0.0, 0.0])
     with pytest.raises(SimError, match="link 'nope'"):
         w.link_pose("nope")
+
+
+def test_dynamic_mode_with_acceleration_commands(make_world):
+    """Motors track the velocity reference integrated from the accelerations."""
+    kin, dyn = make_world(command="acceleration"), make_world(command="acceleration", mode="dynamic")
+    a = np.array([1.0, -0.8, 2.0])
+    for _ in range(500):
+        kin.step(a)
+        dyn.step(a)
+    np.testing.assert_allclose(dyn.dq, kin.dq, atol=2e-3)  # 0.5 s: dq = (0.5, -0.4, 1.0)
+    np.testing.assert_allclose(dyn.q, kin.q, atol=2e-3)
+
+
+def test_gui_without_display_falls_back_to_direct(make_world, monkeypatch, caplog):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with caplog.at_level("WARNING", logger="sim.world"):
+        w = make_world(gui=True)
+    assert pb.getConnectionInfo(w.client)["connectionMethod"] == pb.DIRECT
+    assert "no DISPLAY" in caplog.text
