@@ -61,6 +61,8 @@ from typing import Sequence
 import numpy as np
 import pybullet as pb
 
+from modules.errors import InvarianceError
+
 from .objects import Box, ObjectState, SimObject, Sphere
 
 log = logging.getLogger(__name__)
@@ -69,7 +71,7 @@ MODES = ("kinematic", "dynamic")
 COMMANDS = ("velocity", "acceleration")
 
 
-class SimError(ValueError):
+class SimError(InvarianceError, ValueError):
     """A simulation set-up or command is invalid (the message names the value)."""
 
 
