@@ -37,18 +37,21 @@ def constant_direction(state: ManipulabilityState, u) -> TargetDirection:
     return TargetDirection(u=u / nu[:, None], du=np.zeros((P, n, m)), status=np.zeros(P, dtype=np.int8))
 
 
+R_FLOOR = 1e-60  # ‖x_rel‖ below this: the repulsive direction is UNDEFINED (r⁵ stays finite)
+
+
 class InverseDistance:
     """V_r = 1/‖x_rel‖ (4.4.41): value, gradient ψ and Hessian in x_rel, batched (P, 3)."""
 
     def value(self, x: np.ndarray) -> np.ndarray:
-        return 1.0 / np.maximum(np.linalg.norm(x, axis=-1), VALUE_FLOOR)
+        return 1.0 / np.maximum(np.linalg.norm(x, axis=-1), R_FLOOR)
 
     def gradient(self, x: np.ndarray) -> np.ndarray:
-        r = np.maximum(np.linalg.norm(x, axis=-1), VALUE_FLOOR)[:, None]
+        r = np.maximum(np.linalg.norm(x, axis=-1), R_FLOOR)[:, None]
         return -x / r**3
 
     def hessian(self, x: np.ndarray) -> np.ndarray:
-        r = np.maximum(np.linalg.norm(x, axis=-1), VALUE_FLOOR)[:, None, None]
+        r = np.maximum(np.linalg.norm(x, axis=-1), R_FLOOR)[:, None, None]
         return 3.0 * x[:, :, None] * x[:, None, :] / r**5 - np.eye(3)[None] / r**3
 
 
@@ -67,7 +70,7 @@ def repulsive_direction(state: ManipulabilityState, obstacles, potential=None) -
     psi = potential.gradient(x)
     H = potential.hessian(x)
     npsi = np.linalg.norm(psi, axis=-1)
-    undef = (npsi <= 1e-150) | (np.linalg.norm(x, axis=-1) <= VALUE_FLOOR)
+    undef = (npsi <= 1e-150) | (np.linalg.norm(x, axis=-1) <= R_FLOOR)
     npsi_s = np.where(undef, 1.0, npsi)
     u = np.where(undef[:, None], np.array([1.0, 0.0, 0.0]), psi / npsi_s[:, None])
     Jv = state.kin.jacobians[:, 3:]  # (P, 3, n) world-aligned

@@ -39,10 +39,10 @@ def inverse_reflected_mass(state: ManipulabilityState, target: TargetDirection) 
 
 
 def reflected_mass(state: ManipulabilityState, target: TargetDirection) -> MeasureResult:
-    """1/μ and -∂μ/∂q / μ². UNDEFINED where μ <= CONE_RTOL²·λ1 (u along a singular direction):
-    value 1/(CONE_RTOL²·λ1) (huge, finite), gradient 0."""
+    """1/μ and -∂μ/∂q / μ². UNDEFINED where μ <= max(CONE_RTOL²·λ1, 1e-150) (u along a singular
+    direction): value 1/that floor (huge, finite), gradient 0."""
     mu, dmu = quadratic_form(state, target)
-    floor = CONE_RTOL**2 * np.maximum(state.lam[:, 0], VALUE_FLOOR)
+    floor = np.maximum(CONE_RTOL**2 * state.lam[:, 0], 1e-150)
     undef = mu <= floor
     mus = np.where(undef, 1.0, mu)
     status = np.maximum(target.status, np.where(undef, int(Status.UNDEFINED), 0))
