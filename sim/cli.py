@@ -1,6 +1,7 @@
 """The ``invariance`` command line.
 
     invariance assemble CHAIN_OR_ROBOT_NAME [--urdf PATH] [--json]
+    invariance run [CONFIG.yaml] [--out DIR] [--set key=value ...]
 """
 from __future__ import annotations
 
@@ -51,6 +52,55 @@ def cmd_assemble(args) -> int:
     return 0
 
 
+DEFAULT_EXPERIMENT = "indy7_singular_approach"
+
+
+def _experiment_path(name: str | None):
+    from pathlib import Path
+
+    from modules.catalog import CONFIG_DIR
+
+    if name is None:
+        name = DEFAULT_EXPERIMENT
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        return p
+    return CONFIG_DIR / "experiments" / f"{name}.yaml"
+
+
+def cmd_run(args) -> int:
+    import time
+    from pathlib import Path
+
+    from .runner import run_experiment, slug
+
+    path = _experiment_path(args.config)
+    out = Path(args.out) if args.out else Path("runs") / slug(path.stem)
+    t0 = time.perf_counter()
+    last = {}
+
+    def progress(label, k, n, t):
+        if args.quiet:
+            return
+        if k == n or k - last.get(label, 0) >= n // 10:
+            last[label] = k
+            print(f"  [{label}] {100 * k // n:3d}%  t = {t:6.3f} s", file=sys.stderr, flush=True)
+
+    print(f"experiment {path} -> {out}", file=sys.stderr)
+    result = run_experiment(path, out, args.set, progress=progress, plots=not args.no_plots)
+    print(f"{'controller':<32} {'min dist [m]':>12} {'collision':>9} {'max V_r':>8} {'t danger':>8} "
+          f"{'t emerg':>8} {'step mean/p99 [µs]':>19}")
+    for label, m in result.metrics.items():
+        md = m.get("min_distance")
+        print(f"{label:<32} {md if md is not None else float('nan'):12.4f} {str(m.get('collision')):>9} "
+              f"{m.get('max_V_r_max', float('nan')):8.2f} {m.get('time_in_danger', float('nan')):8.3f} "
+              f"{m.get('time_in_emergency', float('nan')):8.3f} "
+              f"{1e6 * m.get('control_time_mean', float('nan')):9.1f}/{1e6 * m.get('control_time_p99', float('nan')):<9.1f}")
+    print(f"wrote {out}/metrics.json, config.resolved.yaml, */timeseries.csv and "
+          f"{len(list(out.glob('*.png')))} plots in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="invariance", description="Safe reconfigurable robot arms.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -60,6 +110,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--urdf", metavar="PATH", help="also write the URDF export to PATH")
     p.add_argument("--json", action="store_true", help="print JSON (dof, joints, tool_pose, ...)")
     p.set_defaults(func=cmd_assemble)
+    p = sub.add_parser("run", help=f"run a YAML experiment (default: {DEFAULT_EXPERIMENT})")
+    p.add_argument("config", nargs="?", help="experiment file or name in configs/experiments/")
+    p.add_argument("--out", metavar="DIR", help="output directory (default runs/<name>)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key, e.g. --set duration=2 --set controllers.1.k_p=0.5")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_run)
     return parser
 
 

@@ -1,0 +1,95 @@
+"""Plots of an experiment: every controller on the same axes, as the thesis's figures do."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _joint_distance(rec) -> np.ndarray:
+    Q = rec.matrix("q")
+    if len(Q) < 2:
+        return np.zeros(len(Q))
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
+
+
+def _col(a: dict, key: str):
+    return a.get(key)
+
+
+def plot_experiment(result) -> list[Path]:
+    spec, out = result.spec, Path(result.out)
+    focus = spec.focus_point or spec.control_points[-1].name
+    specs = {c.label: c for c in spec.controller_specs()}
+    written = []
+    for kind in spec.plots:
+        fig, ax = plt.subplots(figsize=(7.0, 4.2))
+        drawn = False
+        for label, rec in result.recorders.items():
+            a = rec.arrays()
+            t = a["t"]
+            c = specs[label]
+            style = dict(label=label, lw=1.6, color=c.color)
+            if kind == "mu" and f"mu_{focus}" in a:
+                ax.plot(t, a[f"mu_{focus}"], **style)
+                ax.set(xlabel="time [s]", ylabel=f"directional manipulability μ at {focus}")
+                drawn = True
+            elif kind == "mu_vs_distance" and f"mu_{focus}" in a:
+                ax.plot(_joint_distance(rec), a[f"mu_{focus}"], **style)
+                ax.set(xlabel="joint-space distance travelled [rad]", ylabel=f"μ at {focus}")
+                drawn = True
+            elif kind == "lambda1" and f"lambda1_{focus}" in a:
+                ax.plot(t, a[f"lambda1_{focus}"], **style)
+                ax.set(xlabel="time [s]", ylabel=f"λ1 at {focus}")
+                drawn = True
+            elif kind == "V_r" and f"V_r_{focus}" in a:
+                ax.plot(t, a[f"V_r_{focus}"], **style)
+                ax.set(xlabel="time [s]", ylabel=f"repulsive potential V_r at {focus} [1/m]")
+                drawn = True
+            elif kind == "distance":
+                for k in a:
+                    if k.startswith("d_") and np.any(np.isfinite(a[k])):
+                        ax.plot(t, np.where(np.isfinite(a[k]), a[k], np.nan), **style)
+                        drawn = True
+                ax.set(xlabel="time [s]", ylabel="minimum robot-object distance [m] (PyBullet)")
+            elif kind == "omega" and "omega1" in a:
+                line, = ax.plot(t, a["omega1"], **style)
+                ax.plot(t, a["omega2"], ls="--", lw=1.2, color=line.get_color())
+                ax.set(xlabel="time [s]", ylabel="ω1 (solid), ω2 (dashed)")
+                drawn = True
+            elif kind == "path" and f"cp_{focus}_x" in a:
+                ax.plot(a[f"cp_{focus}_x"], a[f"cp_{focus}_y"], **style)
+                ax.set(xlabel="x [m]", ylabel="y [m]", title=f"path of {focus}")
+                ax.set_aspect("equal", adjustable="datalim")
+                drawn = True
+            elif kind == "joints":
+                Q = rec.matrix("q")
+                lines = ax.plot(t, Q, lw=1.0)
+                lines[0].set_label(label)
+                drawn = True
+                ax.set(xlabel="time [s]", ylabel="q [rad]")
+            elif kind == "control_time" and "control_time" in a:
+                ax.hist(1e6 * a["control_time"], bins=60, histtype="step", label=label, color=c.color)
+                ax.set(xlabel="control step [µs]", ylabel="steps")
+                drawn = True
+        if not drawn:
+            plt.close(fig)
+            continue
+        if kind == "V_r":
+            first = next(iter(specs.values()))
+            for level, name in ((first.v_danger, "danger"), (first.v_emergency, "emergency")):
+                ax.axhline(level, color="grey", ls=":", lw=1.0)
+                ax.text(ax.get_xlim()[0], level, f" {name}", va="bottom", fontsize=8, color="grey")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{spec.name}: {kind}" if not ax.get_title() else ax.get_title(), fontsize=10)
+        fig.tight_layout()
+        path = out / f"{kind}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
