@@ -1,0 +1,62 @@
+"""Time of one PSD distance + gradient evaluation (whole pipeline: FK, point Jacobians and their
+derivatives, M⁻¹ and ∂M⁻¹ for the dynamic case, eigen-derivatives, measure) for 1, 5, 10, 50
+control points of the Indy7-like arm, next to Pinocchio's J (+ M⁻¹) alone in the same run.
+Thesis Table 4.2 (C++, whole control step): 0.17 ms (1 point, kinematic), 0.256 ms (dynamic).
+
+Run: /tmp/venv/bin/python benchmarks/bench_measures.py
+"""
+import timeit
+
+import numpy as np
+import pinocchio as pin
+
+from invariance.control_points import ControlPoint, ControlPointSet
+from invariance.directions import repulsive_direction
+from invariance.manipulability import manipulability
+from invariance.psd_distance import psd_distance
+
+
+def indy7():
+    try:
+        from modules import assemble
+
+        return assemble("indy7").to_pinocchio()
+    except Exception:  # noqa: BLE001
+        import sys
+
+        sys.path.insert(0, "tests/invariance")
+        from robots import indy7_model
+
+        return indy7_model()
+
+
+def best(fn, number=2000, repeat=5):
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+
+
+def main():
+    model = indy7()
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-2, 2, model.nv)
+    d = model.createData()
+    fid = model.getFrameId("tool")
+    t_j = best(lambda: (pin.computeJointJacobians(model, d, q), pin.getFrameJacobian(model, d, fid, pin.LOCAL_WORLD_ALIGNED)))
+    t_m = best(lambda: pin.computeMinverse(model, d, q))
+    print(f"Pinocchio alone: J {t_j * 1e6:.1f} us, M^-1 {t_m * 1e6:.1f} us")
+    print(f"{'points':>6} {'weight':>10} {'PSD+grad [us]':>14} {'ratio to Pinocchio J(+M^-1)':>28}")
+    for P in (1, 5, 10, 50):
+        pts = [ControlPoint(link=1 + i % model.nv, offset=tuple(rng.uniform(-0.1, 0.1, 3))) for i in range(P)]
+        cps = ControlPointSet(model, pts)
+        obst = rng.normal(size=3)
+        for weight in ("kinematic", "dynamic"):
+            def step():
+                st = manipulability(cps, q, weight=weight)
+                return psd_distance(st, repulsive_direction(st, obst), lam_tar=2.0, k=1.0)
+
+            t = best(step, number=300 if P < 50 else 100)
+            ref = t_j + (t_m if weight == "dynamic" else 0.0)
+            print(f"{P:>6} {weight:>10} {t * 1e6:>14.1f} {t / ref:>28.1f}")
+
+
+if __name__ == "__main__":
+    main()
