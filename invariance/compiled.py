@@ -1,0 +1,135 @@
+"""One compiled call: CasADi code generation, gcc, an on-disk cache, and a ctypes entry point.
+
+:func:`compile_function` takes a CasADi Function with one dense vector input and one dense vector
+output, generates its C code, and compiles it with the system C compiler into
+``$INVARIANCE_CACHE`` (default ``~/.cache/invariance``) under a file named by the SHA-256 of the
+generated source, so a constraint set compiled once is loaded in milliseconds afterwards. The
+shared object is called through ctypes on preallocated numpy buffers (no CasADi call overhead).
+If no compiler is found or compilation fails, the interpreted CasADi Function is used and a
+warning is logged. Nothing is written inside the repository.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("INVARIANCE_CACHE", Path.home() / ".cache" / "invariance"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def find_compiler() -> str | None:
+    for cc in (os.environ.get("CC"), "gcc", "cc", "clang"):
+        if cc and shutil.which(cc):
+            return shutil.which(cc)
+    return None
+
+
+class CompiledFunction:
+    """z (dense vector) -> out (dense vector) through a compiled CasADi function, or interpreted.
+
+    ``mode`` is ``"compiled"`` or ``"interpreted"``; ``path`` the shared object (compiled).
+    """
+
+    def __init__(self, f: ca.Function, compile: bool = True, compiler: str | None = None):
+        if f.n_in() != 1 or f.n_out() != 1:
+            raise ValueError("CompiledFunction needs one input and one output")
+        self.f = f
+        self.n_in = f.nnz_in(0)
+        self.n_out = f.nnz_out(0)
+        if f.sparsity_in(0).nnz() != f.size1_in(0) * f.size2_in(0) or \
+                f.sparsity_out(0).nnz() != f.size1_out(0) * f.size2_out(0):
+            raise ValueError("CompiledFunction needs dense input and output")
+        self._out = np.zeros(self.n_out)
+        self.mode, self.path, self.key = "interpreted", None, None
+        if compile:
+            try:
+                self._compile(compiler or find_compiler())
+            except Exception as exc:  # noqa: BLE001 - any failure falls back, with the reason logged
+                log.warning("invariance: compiled evaluation unavailable (%s); using the interpreted "
+                            "CasADi function (slower)", exc)
+                self.mode = "interpreted"
+
+    def _compile(self, cc: str | None):
+        if cc is None:
+            raise RuntimeError("no C compiler found (set CC or install gcc)")
+        with tempfile.TemporaryDirectory() as tmp:
+            cname = "inv_fn"
+            z = ca.MX.sym("z", self.n_in)
+            src_fun = ca.Function(cname, [z], [self.f(z)])  # fixed C symbol: the hash sees the graph only
+            cg = ca.CodeGenerator(f"{cname}.c", {"with_header": False, "casadi_int": "long long int"})
+            cg.add(src_fun)
+            src_path = cg.generate(tmp + os.sep)
+            src = Path(src_path).read_text()
+            key = hashlib.sha256((src + " ".join(CFLAGS)).encode()).hexdigest()[:24]
+            so = cache_dir() / f"inv_{key}.so"
+            if not so.exists():
+                tmp_so = Path(tmp) / so.name
+                res = subprocess.run([cc, *CFLAGS, src_path, "-o", str(tmp_so), "-lm"],
+                                     capture_output=True, text=True)
+                if res.returncode != 0:
+                    raise RuntimeError(f"{cc} failed: {res.stderr[:500]}")
+                shutil.move(str(tmp_so), so)  # atomic enough on one file system; last writer wins
+                log.info("invariance: compiled %s (%d inputs, %d outputs)", so, self.n_in, self.n_out)
+        self._bind(so, cname)
+        self.mode, self.path, self.key = "compiled", so, key
+
+    def _bind(self, so: Path, cname: str):
+        lib = ctypes.CDLL(str(so))
+        ll = ctypes.c_longlong
+        work = getattr(lib, f"{cname}_work")
+        work.argtypes = [ctypes.POINTER(ll)] * 4
+        sz = [ll(0) for _ in range(4)]
+        if work(*[ctypes.byref(s) for s in sz]) != 0:
+            raise RuntimeError("work-size query failed")
+        sz_arg, sz_res, sz_iw, sz_w = (max(int(s.value), 1) for s in sz)
+        self._lib = lib
+        self._fn = getattr(lib, cname)
+        dp = ctypes.POINTER(ctypes.c_double)
+        self._fn.argtypes = [ctypes.POINTER(dp), ctypes.POINTER(dp), ctypes.POINTER(ll), dp, ctypes.c_int]
+        self._fn.restype = ctypes.c_int
+        self._in = np.zeros(self.n_in)
+        self._iw = np.zeros(sz_iw, dtype=np.int64)
+        self._w = np.zeros(sz_w)
+        self._arg = (dp * sz_arg)()
+        self._res = (dp * sz_res)()
+        self._arg[0] = self._in.ctypes.data_as(dp)
+        self._res[0] = self._out.ctypes.data_as(dp)
+        self._iw_p = self._iw.ctypes.data_as(ctypes.POINTER(ll))
+        self._w_p = self._w.ctypes.data_as(dp)
+
+    @property
+    def input_buffer(self) -> np.ndarray:
+        """Write the input here and call :meth:`call_buffer` to skip one copy."""
+        if self.mode != "compiled":
+            if not hasattr(self, "_in"):
+                self._in = np.zeros(self.n_in)
+        return self._in
+
+    def call_buffer(self) -> np.ndarray:
+        """Evaluate at :attr:`input_buffer`; returns the (reused) output buffer."""
+        if self.mode == "compiled":
+            if self._fn(self._arg, self._res, self._iw_p, self._w_p, 0) != 0:
+                raise RuntimeError("compiled function returned an error")
+            return self._out
+        self._out[:] = np.asarray(self.f(self._in)).ravel()
+        return self._out
+
+    def __call__(self, z) -> np.ndarray:
+        self.input_buffer[:] = np.asarray(z, dtype=float).ravel()
+        return self.call_buffer().copy()
