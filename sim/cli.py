@@ -1,6 +1,7 @@
 """The ``invariance`` command line.
 
     invariance assemble CHAIN_OR_ROBOT_NAME [--urdf PATH] [--json]
+    invariance indices ROBOT [--samples N] [--json]
     invariance run [CONFIG.yaml] [--out DIR] [--set key=value ...]
 """
 from __future__ import annotations
@@ -49,6 +50,23 @@ def cmd_assemble(args) -> int:
         print("  [" + "  ".join(f"{v:8.4f}" for v in row) + "]")
     if args.urdf:
         print(f"URDF written to {args.urdf}")
+    return 0
+
+
+def cmd_indices(args) -> int:
+    from invariance.indices import format_table, manipulability_indices
+    from modules import available_robots
+
+    other = args.compare or (f"{args.robot}_no_offset" if f"{args.robot}_no_offset" in available_robots() else None)
+    if other is None:
+        raise KeyError(f"no robot to compare {args.robot!r} with: give --compare ROBOT")
+    a = manipulability_indices(args.robot, samples=args.samples, seed=args.seed)
+    b = manipulability_indices(other, samples=args.samples, seed=args.seed)
+    if args.json:
+        print(json.dumps({args.robot: a, other: b}, indent=2))
+    else:
+        print(f"Table 2.4 indices: {args.robot} (wOffset) vs {other} (woOffset), tool point, q2..q5 sampled")
+        print(format_table(a, b))
     return 0
 
 
@@ -110,6 +128,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--urdf", metavar="PATH", help="also write the URDF export to PATH")
     p.add_argument("--json", action="store_true", help="print JSON (dof, joints, tool_pose, ...)")
     p.set_defaults(func=cmd_assemble)
+    p = sub.add_parser("indices", help="manipulability indices of Table 2.4 (with vs without axis offsets)")
+    p.add_argument("robot", help="e.g. modman6 (compared with modman6_no_offset)")
+    p.add_argument("--compare", metavar="ROBOT", help="the robot to compare with")
+    p.add_argument("--samples", type=int, default=20000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_indices)
     p = sub.add_parser("run", help=f"run a YAML experiment (default: {DEFAULT_EXPERIMENT})")
     p.add_argument("config", nargs="?", help="experiment file or name in configs/experiments/")
     p.add_argument("--out", metavar="DIR", help="output directory (default runs/<name>)")
