@@ -63,6 +63,13 @@ class PinocchioKinematics:
     def jacobian(self, q) -> np.ndarray:
         return self.pose_jacobian(q)[1]
 
+    def bias_acceleration(self, q, dq) -> np.ndarray:
+        """J̇(q, q̇) q̇ in (ω, v) rows: the frame's angular and classical origin acceleration at q̈ = 0."""
+        z = np.zeros(self.dof)
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, float), np.asarray(dq, float), z)
+        a = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return np.concatenate((a.angular, a.linear))
+
 
 class RobotKinematics:
     """The same interface on a :class:`modules.Robot` (the project's own PoE kinematics)."""
@@ -84,6 +91,11 @@ class RobotKinematics:
 
     def jacobian(self, q) -> np.ndarray:
         return self.robot.jacobian(q, self.frame)
+
+    def bias_acceleration(self, q, dq, h: float = 1e-6) -> np.ndarray:
+        """J̇ q̇ by a central difference of J along q̇."""
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        return (self.jacobian(q + h * dq) - self.jacobian(q - h * dq)) @ dq / (2 * h)
 
 
 def body_jacobian(T: np.ndarray, J: np.ndarray) -> np.ndarray:
