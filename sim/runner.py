@@ -82,8 +82,9 @@ class PreparatoryController:
         if scale > 1.0:
             qdot = qdot / scale
         mu = np.sqrt(np.maximum(np.einsum("pi,pij,pj->p", target.u, state.A, target.u), 0.0))
-        return qdot, {"mu": mu, "V_p": res.value, "lambda1": state.lam[:, 0], "status": res.status.astype(float),
-                      "cp_pos": state.kin.positions}
+        alignment = np.abs(np.einsum("pi,pi->p", target.u, state.U[:, :, 0]))  # |u_tarᵀu1| = cos θ
+        return qdot, {"mu": mu, "V_p": res.value, "lambda1": state.lam[:, 0], "alignment": alignment,
+                      "status": res.status.astype(float), "cp_pos": state.kin.positions}
 
 
 def _q0(spec: ExperimentSpec, dof: int) -> np.ndarray:

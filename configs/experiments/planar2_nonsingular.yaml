@@ -19,7 +19,7 @@ controller_defaults:
   selection: [[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]]
   k_p: 1.0
 controllers:
-  - {label: PSD distance (k = 1), potential: psd_distance, k: 1.0, k_p: 1.0, color: tab:blue}
+  - {label: PSD distance (k = 1), potential: psd_distance, k: 1.0, k_p: 2.0, color: tab:blue}
   - {label: PSD distance (k = 0), potential: psd_distance, k: 0.0, k_p: 1.0, color: tab:cyan}
   - {label: vector norm, potential: vector_norm, k_p: 0.2, color: tab:orange}
   - {label: Frobenius norm, potential: frobenius_norm, k_p: 0.1, color: tab:green}
