@@ -1,0 +1,265 @@
+"""QP and SOCP layer of the invariance controller.
+
+* Corrective input (5.2.15): min ‖U - U_nom‖² s.t. A_I U ≤ b_I (ẏ_I ≤ 0), lb ≤ U ≤ ub.
+  - :func:`analytic_correction` (5.2.16), U = U_nom + A_Iᵀ(A_I A_Iᵀ)⁻¹(b_I - A_I U_nom) (the
+    thesis prints A_I(A_I A_Iᵀ)⁻¹, whose dimensions do not match; it is the transpose). It puts
+    every active row on ẏ_i = 0, which is the QP solution when one row is active or all
+    multipliers come out non-negative, and always a feasible input of (5.2.15) without bounds.
+    It applies only when A_I has full row rank (fewer active rows than joints).
+  - :class:`OsqpCorrection`: one OSQP object set up once for at most ``m_max`` rows; each step
+    only ``update`` (q, Ax, l, u) and a warm-started ``solve`` (unused rows are [-inf, inf] with
+    zero coefficients, so the sparsity pattern never changes).
+  - :class:`ClarabelCorrection`: Clarabel built and solved per call (interior point, no warm start).
+  - :class:`QpsolversCorrection`: any solver through qpsolvers' ``solve_qp`` (slow: it rebuilds
+    the solver; kept as the uniform front for choosing and cross-checking solvers).
+  - :func:`relaxed_correction`: when the rows conflict (with each other or with the bounds), the
+    closest input that minimizes the violation: min ‖U - U_nom‖² + w‖s‖², A_I U - s ≤ b_I, s ≥ 0,
+    lb ≤ U ≤ ub (always feasible), by Clarabel.
+* Dangerous initial state (5.3.29)-(5.3.30): min A_p U s.t. UᵀU ≤ r² (DESIGN.md correction):
+  :func:`socp_analytic` U = -r A_pᵀ/‖A_p‖, and :func:`socp_clarabel` (second-order cone, with
+  optional acceleration bounds and linear rows G U ≤ h).
+
+Every solver returns a :class:`QPResult` with a status string and its wall time; none raises in
+the control loop (errors become statuses).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+OK = "solved"
+
+
+@dataclass
+class QPResult:
+    u: np.ndarray | None
+    status: str
+    solver: str
+    solve_time: float
+    iterations: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == OK and self.u is not None and bool(np.all(np.isfinite(self.u)))
+
+
+def _bounds(n, lb, ub):
+    lb = np.full(n, -np.inf) if lb is None else np.broadcast_to(np.asarray(lb, float), (n,)).copy()
+    ub = np.full(n, np.inf) if ub is None else np.broadcast_to(np.asarray(ub, float), (n,)).copy()
+    if np.any(lb > ub):
+        raise ValueError("acceleration bounds: lower > upper")
+    return lb, ub
+
+
+def analytic_correction(u_nom, A, b, rcond: float = 1e-10) -> QPResult:
+    """(5.2.16); status ``not_applicable:*`` when A_I is empty, has more rows than columns or is
+    rank deficient (then A_I A_Iᵀ is singular)."""
+    t0 = time.perf_counter()
+    m, n = A.shape
+    if m == 0:
+        return QPResult(np.array(u_nom, float), OK, "analytic", time.perf_counter() - t0)
+    if m > n:
+        return QPResult(None, "not_applicable:more_rows_than_joints", "analytic", time.perf_counter() - t0)
+    G = A @ A.T
+    s = np.linalg.svd(G, compute_uv=False)
+    if s[-1] <= rcond * max(s[0], 1e-300):
+        return QPResult(None, "not_applicable:rank_deficient", "analytic", time.perf_counter() - t0)
+    u = u_nom + A.T @ np.linalg.solve(G, b - A @ u_nom)
+    return QPResult(u, OK, "analytic", time.perf_counter() - t0)
+
+
+class OsqpCorrection:
+    """Persistent OSQP object for (5.2.15) with up to ``m_max`` rows and box bounds."""
+
+    name = "osqp"
+
+    def __init__(self, n: int, m_max: int, lb=None, ub=None, eps: float = 1e-6, max_iter: int = 4000,
+                 polish: bool = True):
+        import osqp
+
+        self.n, self.m_max = n, max(int(m_max), 1)
+        self.lb, self.ub = _bounds(n, lb, ub)
+        m = self.m_max
+        # CSC of [A_block (m x n, dense pattern); I_n]: column j = rows 0..m-1, then m + j
+        indices = np.concatenate([np.r_[np.arange(m), m + j] for j in range(n)])
+        indptr = np.arange(n + 1) * (m + 1)
+        self._Ax = np.zeros((n, m + 1))
+        self._Ax[:, m] = 1.0
+        self._Ax[:, :m] = 1.0  # non-zero placeholders for the setup, replaced by update()
+        Acsc = sp.csc_matrix((self._Ax.ravel().copy(), indices, indptr), shape=(m + n, n))
+        self._l = np.r_[np.full(m, -np.inf), self.lb]
+        self._u = np.r_[np.full(m, np.inf), self.ub]
+        self._osqp = osqp
+        self.solver = osqp.OSQP()
+        self.solver.setup(sp.eye(n, format="csc"), np.zeros(n), Acsc, self._l.copy(), self._u.copy(),
+                          verbose=False, eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
+                          warm_starting=True)
+        self._Ax[:, :m] = 0.0
+
+    def solve(self, u_nom, A, b) -> QPResult:
+        t0 = time.perf_counter()
+        m = A.shape[0]
+        if m > self.m_max:
+            return QPResult(None, f"error:too_many_rows({m}>{self.m_max})", self.name, time.perf_counter() - t0)
+        self._Ax[:, :self.m_max] = 0.0
+        self._Ax[:, :m] = A.T
+        self._u[:self.m_max] = np.inf
+        self._u[:m] = b
+        try:
+            self.solver.update(q=-np.asarray(u_nom, float), Ax=self._Ax.ravel(), u=self._u)
+            res = self.solver.solve(raise_error=False)
+        except Exception as exc:  # noqa: BLE001
+            return QPResult(None, f"error:{type(exc).__name__}", self.name, time.perf_counter() - t0)
+        sv = int(res.info.status_val)
+        st = {1: OK, 2: "solved_inaccurate", 3: "infeasible", 4: "infeasible", 7: "max_iter"}.get(sv, f"status_{sv}")
+        x = None if res.x is None or not np.all(np.isfinite(res.x)) else np.array(res.x)
+        if st == "solved_inaccurate" and x is not None:
+            viol = max(np.max(A @ x - b, initial=0.0), np.max(self.lb - x, initial=0.0), np.max(x - self.ub, initial=0.0))
+            if viol <= 1e-6:
+                st = OK
+        return QPResult(x, st, self.name, time.perf_counter() - t0, int(res.info.iter))
+
+
+def _clarabel_solve(P, q, Aineq, bineq, cones_extra=None, tol=1e-9):
+    import clarabel
+
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = tol
+    blocks, rhs, cones = [], [], []
+    if Aineq is not None and Aineq.shape[0] > 0:
+        blocks.append(Aineq)
+        rhs.append(bineq)
+        cones.append(clarabel.NonnegativeConeT(Aineq.shape[0]))
+    for Ab, bb, cone in cones_extra or []:
+        blocks.append(Ab)
+        rhs.append(bb)
+        cones.append(cone)
+    A = sp.csc_matrix(np.vstack(blocks)) if blocks else sp.csc_matrix((0, len(q)))
+    b = np.concatenate(rhs) if rhs else np.zeros(0)
+    solver = clarabel.DefaultSolver(sp.csc_matrix(np.triu(P)), np.asarray(q, float), A, b, cones, st)
+    sol = solver.solve()
+    name = str(sol.status).split(".")[-1]
+    status = OK if name == "Solved" else ("solved_inaccurate" if name == "AlmostSolved" else
+                                          "infeasible" if "PrimalInfeasible" in name else name.lower())
+    x = np.array(sol.x)
+    return (x if np.all(np.isfinite(x)) else None), status, int(sol.iterations)
+
+
+def _box_rows(n, lb, ub):
+    rows, rhs = [], []
+    fu, fl = np.isfinite(ub), np.isfinite(lb)
+    if fu.any():
+        rows.append(np.eye(n)[fu])
+        rhs.append(ub[fu])
+    if fl.any():
+        rows.append(-np.eye(n)[fl])
+        rhs.append(-lb[fl])
+    return rows, rhs
+
+
+class ClarabelCorrection:
+    """(5.2.15) by Clarabel, built per call."""
+
+    name = "clarabel"
+
+    def __init__(self, n: int, lb=None, ub=None, tol: float = 1e-9):
+        self.n = n
+        self.lb, self.ub = _bounds(n, lb, ub)
+        self.tol = tol
+
+    def solve(self, u_nom, A, b) -> QPResult:
+        t0 = time.perf_counter()
+        rows, rhs = _box_rows(self.n, self.lb, self.ub)
+        G = np.vstack([A] + rows)
+        h = np.concatenate([b] + rhs)
+        try:
+            x, st, it = _clarabel_solve(np.eye(self.n), -np.asarray(u_nom, float), G, h, tol=self.tol)
+        except Exception as exc:  # noqa: BLE001
+            return QPResult(None, f"error:{type(exc).__name__}", self.name, time.perf_counter() - t0)
+        return QPResult(x, st, self.name, time.perf_counter() - t0, it)
+
+
+class QpsolversCorrection:
+    """(5.2.15) through ``qpsolvers.solve_qp`` with any installed solver (rebuilds it per call)."""
+
+    def __init__(self, n: int, solver: str, lb=None, ub=None):
+        import qpsolvers
+
+        if solver not in qpsolvers.available_solvers:
+            raise ValueError(f"QP solver {solver!r} not available; installed: {qpsolvers.available_solvers}")
+        self.n, self.solver = n, solver
+        self.name = f"qpsolvers:{solver}"
+        self.lb, self.ub = _bounds(n, lb, ub)
+
+    def solve(self, u_nom, A, b) -> QPResult:
+        import qpsolvers
+
+        t0 = time.perf_counter()
+        lb = np.where(np.isfinite(self.lb), self.lb, -1e20)
+        ub = np.where(np.isfinite(self.ub), self.ub, 1e20)
+        try:
+            x = qpsolvers.solve_qp(np.eye(self.n), -np.asarray(u_nom, float), A, b, lb=lb, ub=ub,
+                                   solver=self.solver)
+        except Exception as exc:  # noqa: BLE001
+            return QPResult(None, f"error:{type(exc).__name__}", self.name, time.perf_counter() - t0)
+        if x is None:
+            return QPResult(None, "infeasible", self.name, time.perf_counter() - t0)
+        return QPResult(np.asarray(x), OK, self.name, time.perf_counter() - t0)
+
+
+def relaxed_correction(u_nom, A, b, lb=None, ub=None, weight: float = 1e6) -> QPResult:
+    """min ‖U - U_nom‖² + w‖s‖², A U - s ≤ b, s ≥ 0, lb ≤ U ≤ ub (always feasible)."""
+    t0 = time.perf_counter()
+    m, n = A.shape
+    lb, ub = _bounds(n, lb, ub)
+    P = np.diag(np.r_[np.ones(n), np.full(m, weight)])
+    q = np.r_[-np.asarray(u_nom, float), np.zeros(m)]
+    rows, rhs = _box_rows(n, lb, ub)
+    G = [np.hstack([A, -np.eye(m)]), np.hstack([np.zeros((m, n)), -np.eye(m)])]
+    G += [np.hstack([r, np.zeros((r.shape[0], m))]) for r in rows]
+    h = np.concatenate([b, np.zeros(m)] + rhs)
+    try:
+        x, st, it = _clarabel_solve(P, q, np.vstack(G), h)
+    except Exception as exc:  # noqa: BLE001
+        return QPResult(None, f"error:{type(exc).__name__}", "clarabel_relaxed", time.perf_counter() - t0)
+    return QPResult(None if x is None else x[:n], st, "clarabel_relaxed", time.perf_counter() - t0, it)
+
+
+def socp_analytic(A_p, r: float, tol: float = 1e-12) -> QPResult:
+    """(5.3.30) corrected: U = -r A_pᵀ/‖A_p‖; status ``degenerate:A_p=0`` (U = 0) if A_p ≈ 0."""
+    t0 = time.perf_counter()
+    a = np.asarray(A_p, float).ravel()
+    na = np.linalg.norm(a)
+    if not np.isfinite(na):
+        return QPResult(np.zeros_like(a), "degenerate:nonfinite", "socp_analytic", time.perf_counter() - t0)
+    if na <= tol:
+        return QPResult(np.zeros_like(a), "degenerate:A_p=0", "socp_analytic", time.perf_counter() - t0)
+    return QPResult(-r * a / na, OK, "socp_analytic", time.perf_counter() - t0)
+
+
+def socp_clarabel(A_p, r: float, lb=None, ub=None, G=None, h=None) -> QPResult:
+    """min A_p U s.t. ‖U‖ ≤ r (5.3.29), optionally lb ≤ U ≤ ub and G U ≤ h, by Clarabel.
+
+    The cone row block is b - A U = (r, U) ∈ SOC(n + 1)."""
+    import clarabel
+
+    t0 = time.perf_counter()
+    a = np.asarray(A_p, float).ravel()
+    n = len(a)
+    lb, ub = _bounds(n, lb, ub)
+    rows, rhs = _box_rows(n, lb, ub)
+    if G is not None and len(G):
+        rows.insert(0, np.atleast_2d(G))
+        rhs.insert(0, np.atleast_1d(h))
+    Ain = np.vstack(rows) if rows else None
+    bin_ = np.concatenate(rhs) if rhs else None
+    soc = (np.vstack([np.zeros((1, n)), -np.eye(n)]), np.r_[r, np.zeros(n)], clarabel.SecondOrderConeT(n + 1))
+    try:
+        x, st, it = _clarabel_solve(np.zeros((n, n)), a, Ain, bin_, [soc])
+    except Exception as exc:  # noqa: BLE001
+        return QPResult(None, f"error:{type(exc).__name__}", "socp_clarabel", time.perf_counter() - t0)
+    return QPResult(x, st, "socp_clarabel", time.perf_counter() - t0, it)
