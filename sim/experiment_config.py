@@ -54,7 +54,8 @@ class LineTraj(_Strict):
 
 class ApproachTraj(_Strict):
     kind: Literal["approach"]
-    start: Vec3
+    start: Optional[Vec3] = None  # world start, or
+    start_offset: Optional[Vec3] = None  # start = target + start_offset
     target: Union[Vec3, str]  # a world point or a control point name (its position at t = 0)
     speed: float = Field(gt=0)
     stop_distance: float = Field(default=0.0, ge=0)
@@ -108,6 +109,12 @@ class LambdaTarget(_Strict):
     samples: int = Field(default=2000, ge=10)
 
 
+class RelativeThreshold(_Strict):
+    """μ_threshold = factor · sqrt(sup λ1) per control point (sup from the λ_tar search)."""
+
+    factor: float = Field(gt=0, lt=1)
+
+
 class ControllerSpec(_Strict):
     label: str
     type: Literal["hierarchical", "preparatory"] = "hierarchical"
@@ -117,7 +124,7 @@ class ControllerSpec(_Strict):
     k_p: float = Field(default=1.0, ge=0)
     v_danger: float = Field(default=4.0, gt=0)
     v_emergency: float = Field(default=8.0, gt=0)
-    mu_threshold: float = Field(default=0.3, gt=0)
+    mu_threshold: Union[float, RelativeThreshold] = 0.3
     lam_tar: Union[LambdaTarget, float, list[float]] = LambdaTarget()
     k: float = Field(default=1.0, ge=0)
     gamma: float = Field(default=0.5, gt=0)

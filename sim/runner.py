@@ -31,7 +31,8 @@ from invariance.manipulability import manipulability
 from invariance.potentials import potential as get_potential
 from modules import assemble, lie
 
-from .experiment_config import ControllerSpec, ExperimentConfigError, ExperimentSpec, load_experiment
+from .experiment_config import (ControllerSpec, ExperimentConfigError, ExperimentSpec, LambdaTarget,
+                                RelativeThreshold, load_experiment)
 from .loop import run_loop
 from .measurements import Measurer
 from .objects import Approach, Box, Line, SimObject, Sphere, Static, Waypoints
@@ -135,11 +136,24 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
                     else Static(start)
             else:
                 target = pos0[name] if name is not None else np.asarray(tr.target, float)
-                traj = Approach(tr.start, target, tr.speed, tr.stop_distance, tr.t_start)
+                if (tr.start is None) == (tr.start_offset is None):
+                    raise ExperimentConfigError(f"objects.{o.name}.trajectory: give start or start_offset")
+                start = np.asarray(tr.start, float) if tr.start is not None else target + np.asarray(tr.start_offset)
+                entry["trajectory"]["resolved_start"] = start.tolist()
+                traj = Approach(start, target, tr.speed, tr.stop_distance, tr.t_start)
         shape = Sphere(o.radius) if o.shape == "sphere" else Box(o.size or (2 * o.radius,) * 3)
         objects.append(SimObject(o.name, shape, traj))
         resolved.append(entry)
     return objects, resolved
+
+
+def _supremum(c: ControllerSpec, model, points, robot, cache: dict) -> np.ndarray:
+    samples = c.lam_tar.samples if isinstance(c.lam_tar, LambdaTarget) else LambdaTarget().samples
+    key = (c.weight, samples)
+    if key not in cache:
+        cps = ControlPointSet(model, points)
+        cache[key] = lambda_supremum(cps, robot.lower_limits, robot.upper_limits, weight=c.weight, samples=samples)
+    return cache[key]
 
 
 def _lam_tar(c: ControllerSpec, model, points, robot, cache: dict):
@@ -147,15 +161,16 @@ def _lam_tar(c: ControllerSpec, model, points, robot, cache: dict):
         return float(c.lam_tar)
     if isinstance(c.lam_tar, list):
         return np.asarray(c.lam_tar, float)
-    key = (c.weight, c.lam_tar.samples)
-    if key not in cache:
-        cps = ControlPointSet(model, points)
-        cache[key] = lambda_supremum(cps, robot.lower_limits, robot.upper_limits, weight=c.weight,
-                                     samples=c.lam_tar.samples)
-    return c.lam_tar.factor * cache[key]
+    return c.lam_tar.factor * _supremum(c, model, points, robot, cache)
 
 
-def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar) -> Callable:
+def _mu_threshold(c: ControllerSpec, model, points, robot, cache: dict):
+    if isinstance(c.mu_threshold, RelativeThreshold):
+        return c.mu_threshold.factor * np.sqrt(_supremum(c, model, points, robot, cache))
+    return c.mu_threshold
+
+
+def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_threshold=None) -> Callable:
     if c.type == "preparatory":
         if c.potential is None:
             raise ExperimentConfigError(f"controller {c.label!r}: a preparatory controller needs a potential")
@@ -165,7 +180,8 @@ def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar) -> Ca
         goal = q0 if c.nominal.goal == "q0" else np.asarray(c.nominal.goal, float)
         nominal = joint_space_nominal(goal, c.nominal.gain, c.nominal.max_speed)
     params = HierarchicalParams(potential=c.potential, weight=c.weight, k_r=c.k_r, k_p=c.k_p,
-                                v_danger=c.v_danger, v_emergency=c.v_emergency, mu_threshold=c.mu_threshold,
+                                v_danger=c.v_danger, v_emergency=c.v_emergency,
+                                mu_threshold=c.mu_threshold if mu_threshold is None else mu_threshold,
                                 lam_tar=lam_tar, k=c.k, gamma=c.gamma, velocity_limits=robot.velocity_limits)
     return HierarchicalController(model, points, params, nominal=nominal)
 
@@ -198,10 +214,12 @@ def run_experiment(path_or_spec, out: str | Path, overrides: list[str] | None = 
     quat = _quaternion(base[:3, :3])
     for c in spec.controller_specs():
         lam_tar = _lam_tar(c, model, list(points.values()), robot, lam_cache)
-        controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar)
+        mu_th = _mu_threshold(c, model, list(points.values()), robot, lam_cache)
+        controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar, mu_th)
         objects, resolved_objects = _build_objects(spec, model, points, q0)
         entry = c.model_dump()
         entry["lam_tar_resolved"] = np.atleast_1d(lam_tar).tolist()
+        entry["mu_threshold_resolved"] = np.atleast_1d(mu_th).tolist()
         resolved_controllers.append(entry)
         recorder = Recorder(spec.dt)
         with World(urdf, base_position=base[:3, 3], base_orientation=quat, dt=spec.dt, mode=spec.mode,
