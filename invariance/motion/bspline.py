@@ -63,7 +63,8 @@ class CartesianPath:
         L = self.length
         u = s * L
         p = self.spline(u)
-        d1, d2 = self.spline.derivative(1)(u), self.spline.derivative(2)(u)
+        d1 = self.spline.derivative(1)(u)
+        d2 = self.spline.derivative(2)(u) if self.spline.k > 1 else np.zeros_like(d1)
         v = d1 * (L * ds)[:, None]
         a = d2 * (L * ds)[:, None] ** 2 + d1 * (L * dds)[:, None]
         T = np.tile(np.eye(4), (t.size, 1, 1))

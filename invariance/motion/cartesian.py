@@ -85,7 +85,7 @@ def follow_ik(path: CartesianPath, robot_or_kin, q0, *, dt: float = 1e-3, frame:
     return PathFollowing(t, q, dq, pe, oe, drift, bool(ok), "ik")
 
 
-def resolved_rate(path: CartesianPath, robot_or_kin, q0, *, dt: float = 1e-3, gain: float = 20.0,
+def resolved_rate(path: CartesianPath, robot_or_kin, q0, *, dt: float = 1e-3, gain: float = 50.0,
                   frame: str = "tool", nullspace: Callable[[np.ndarray], np.ndarray] | None = None,
                   singular_epsilon: float = 1e-3, max_damping: float = 0.05) -> PathFollowing:
     """Resolved-rate control along the path from ``q0`` (see the module docstring); q̇ is clipped
