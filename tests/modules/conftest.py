@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modules import Catalog
+from modules import Catalog, assemble, available_robots
 from modules.catalog import CONFIG_DIR
 
 DATA = Path(__file__).parent / "data"
@@ -23,3 +23,13 @@ def test_catalog(tmp_path_factory) -> Catalog:
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+#: every shipped robot, plus the thesis's arm with every module connected in reverse
+SHIPPED_AND_REVERSED = available_robots() + ["00010-21124-00222-22214-00522-23122-00101"]
+
+
+@pytest.fixture(scope="module", params=SHIPPED_AND_REVERSED)
+def robot(request):
+    """Each shipped robot and a fully reversed assembly (module-scoped: assembled once per file)."""
+    return assemble(request.param)

@@ -3,17 +3,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from modules import assemble, available_robots, lie
+from modules import lie
 from modules.urdf import urdf_link_frame_offsets
 
-ROBOTS = available_robots() + ["00010-21124-00222-22214-00522-23122-00101"]  # every module reversed
 N_CONFIGS = 20
 TOL = 1e-9
-
-
-@pytest.fixture(scope="module", params=ROBOTS)
-def robot(request):
-    return assemble(request.param)
 
 
 def test_frames_and_jacobians_match_pinocchio_built_directly(robot, rng):

@@ -5,16 +5,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from modules import assemble, available_robots
+from modules import assemble
 from sim.cli import main
 
-ROBOTS = available_robots() + ["00010-21124-00222-22214-00522-23122-00101"]  # every module reversed
 TOL = 1e-9
-
-
-@pytest.fixture(scope="module", params=ROBOTS)
-def robot(request):
-    return assemble(request.param)
 
 
 def test_dynamics_match_pinocchio_with_armature(robot, rng):
