@@ -14,7 +14,9 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    keeping the active repulsive rows as A_r U ≤ b_r).
 4. Otherwise U = U_nom if I is empty (5.2.12), else the corrective input (5.2.15) closest to
    U_nom with lb ≤ U ≤ ub: analytic (5.2.16) when it applies and respects the bounds, else OSQP
-   (persistent, warm-started) or Clarabel.
+   (persistent, warm-started) or Clarabel. In a sampled loop y overshoots 0 by about
+   ẏ(U_nom)·dt at the first crossing, which (5.2.15) then holds; ``restoring_gain`` α > 0 replaces
+   ẏ ≤ 0 by ẏ ≤ -α max(y, 0) on the active rows, which brings y back to 0 (default 0: as printed).
 
 Degenerate cases never raise and never return NaN; :class:`StepInfo` says what happened:
 rows with non-finite values are dropped (flag ``nonfinite_rows``); active rows with A_i ≈ 0
@@ -51,6 +53,7 @@ class InvarianceSettings:
     prep_violation_tol: float = 1e-6
     zero_row_tol: float = 1e-9
     brake_gain: float = 10.0
+    restoring_gain: float = 0.0  # α ≥ 0: active rows get ẏ ≤ -α max(y, 0) (0: (5.2.15) as printed)
     input: str = "acceleration"
 
 
@@ -174,6 +177,8 @@ class InvarianceController:
                 flags.append("nominal_clipped")
             return u, "nominal", "none", OK, idx, -1, 0.0
         AI, bI = A[idx], b[idx]
+        if self.s.restoring_gain > 0:  # ẏ = A U - b ≤ -α y  ⇔  A U ≤ b - α y
+            bI = bI - self.s.restoring_gain * np.maximum(y[idx], 0.0)
         nz = np.linalg.norm(AI, axis=1) > self.s.zero_row_tol * (1.0 + np.abs(bI))
         if not nz.all():
             flags.append("zero_rows")
