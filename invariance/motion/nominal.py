@@ -13,7 +13,10 @@ This module builds the nominal part as callables ``task(t, q, dq) -> q̇_t`` (or
       q̇_t = q̇_r + K_p (q_r - q);      q̈_t = q̈_r + K_d (q̇_r - q̇) + K_p (q_r - q).
 - :class:`CartesianTask` (on a :class:`~invariance.motion.bspline.CartesianPath`), with the world
   pose error e = (R log3(Rᵀ R_d), p_d - p) and twist V_d:
-      q̇_t = J^# (V_d + K_p e);        q̈_t = J^# (A_d + K_d (V_d - J q̇) + K_p e - J̇ q̇).
+      q̇_t = J^# (V_d + K_p e);
+      q̈_t = J^# (A_d + K_d (V_d - J q̇) + K_p e - J̇ q̇) - (I - J^# J) K_n q̇,
+  the last term damping the self-motion of a redundant arm (K_n = K_d by default), which the
+  task-space law leaves undamped.
   A static target pose is a task with ``path=None`` and ``target=T``.
 """
 from __future__ import annotations
@@ -53,7 +56,7 @@ class CartesianTask:
 
     def __init__(self, robot_or_kin, path=None, *, target=None, kp: float = 5.0, kd: float | None = None,
                  output: str = "velocity", frame: str = "tool", singular_epsilon: float = 1e-3,
-                 max_damping: float = 0.05) -> None:
+                 max_damping: float = 0.05, nullspace_damping: float | None = None) -> None:
         if (path is None) == (target is None):
             raise ValueError("give exactly one of path= and target=")
         self.kin = kinematics_for(robot_or_kin, frame)
@@ -61,6 +64,7 @@ class CartesianTask:
         self.target = None if target is None else np.asarray(target, dtype=float)
         self.kp = float(kp)
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else float(kd)
+        self.kn = self.kd if nullspace_damping is None else float(nullspace_damping)
         self.output = _check_output(output)
         self._damp = (singular_epsilon, max_damping)
 
@@ -79,7 +83,8 @@ class CartesianTask:
         if self.output == "velocity":
             return Jp @ (Vd + self.kp * e)
         dq = np.asarray(dq, dtype=float)
-        return Jp @ (Ad + self.kd * (Vd - J @ dq) + self.kp * e - self.kin.bias_acceleration(q, dq))
+        ddq = Jp @ (Ad + self.kd * (Vd - J @ dq) + self.kp * e - self.kin.bias_acceleration(q, dq))
+        return ddq - self.kn * (dq - Jp @ (J @ dq))
 
     def nullspace_projector(self, q) -> np.ndarray:
         """I - J^# J at q (the projector of (4.4.49))."""

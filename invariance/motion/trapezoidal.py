@@ -34,8 +34,9 @@ class Profile:
     s_acc: float  # ṡ / t_a
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(s, ṡ, s̈) at times t (array), clamped to [0, duration]."""
-        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        """(s, ṡ, s̈) at times t (array); at rest (s̈ = 0) for t ≤ 0 and t ≥ duration."""
+        t_in = np.asarray(t, dtype=float)
+        t = np.clip(t_in, 0.0, self.duration)
         T, ta, v, a = self.duration, self.t_acc, self.s_vel, self.s_acc
         s, ds, dds = np.empty_like(t), np.empty_like(t), np.empty_like(t)
         up, down = t < ta, t > T - ta
@@ -46,6 +47,7 @@ class Profile:
         s[down], ds[down], dds[down] = 1.0 - 0.5 * a * r**2, a * r, -a
         if T == 0.0:
             s[:] = 1.0
+        dds[(t_in <= 0.0) | (t_in >= T)] = 0.0
         return s, ds, dds
 
 
