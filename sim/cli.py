@@ -3,6 +3,7 @@
     invariance assemble CHAIN_OR_ROBOT_NAME [--urdf PATH] [--json]
     invariance indices ROBOT [--samples N] [--json]
     invariance run [CONFIG.yaml] [--out DIR] [--set key=value ...]
+    invariance regress [EXPERIMENT ...] [--update-baseline]
 """
 from __future__ import annotations
 
@@ -119,6 +120,26 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_regress(args) -> int:
+    from pathlib import Path
+
+    from .regression import DEFAULT_EXPERIMENTS, run_regression
+
+    out = Path(args.out or "runs/regression")
+    rows, png = run_regression(out, args.experiments or DEFAULT_EXPERIMENTS, args.set, args.update_baseline,
+                               progress=lambda name: print(f"running {name} ...", file=sys.stderr, flush=True),
+                               rtol=args.rtol)
+    drift = [r for r in rows if r["drift"]]
+    new = [r for r in rows if r["new"]]
+    for r in drift:
+        print(f"DRIFT {r['experiment']} / {r['controller']} / {r['metric']}: baseline {r['baseline']} -> {r['current']}")
+    print(f"{len(rows)} metrics, {len(drift)} drifted, {len(new)} without baseline; plot: {png}")
+    if args.update_baseline:
+        print("baseline updated")
+        return 0
+    return 1 if drift else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="invariance", description="Safe reconfigurable robot arms.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -143,6 +164,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("regress", help="run experiments and compare their metrics with the stored baseline")
+    p.add_argument("experiments", nargs="*", help="experiment names (default: a fast representative set)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default runs/regression)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--rtol", type=float, default=0.05, help="relative tolerance before a metric counts as drift")
+    p.add_argument("--update-baseline", action="store_true", help="store the current metrics as the baseline")
+    p.set_defaults(func=cmd_regress)
     return parser
 
 

@@ -1,0 +1,108 @@
+"""Regression runs: the shipped experiments against a stored baseline, with plots that show drift.
+
+``invariance regress`` runs each experiment (optionally shortened), collects a few behaviour
+metrics per controller (minimum distance, collision, time in emergency, maximum V_r, joint-space
+path length), compares them with ``configs/regression/baseline.json`` and writes
+
+    DIR/regression.json   current, baseline and relative change of every metric
+    DIR/regression.png    one panel per metric: baseline vs current, per experiment and controller
+
+A metric drifts when |current - baseline| > rtol·|baseline| + atol; the command exits 1 then.
+``--update-baseline`` writes the current numbers as the new baseline (commit it deliberately).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Callable
+
+from modules.catalog import CONFIG_DIR
+
+BASELINE = CONFIG_DIR / "regression" / "baseline.json"
+METRICS = ("min_distance", "time_in_emergency", "max_V_r_max", "joint_path_length")
+DEFAULT_EXPERIMENTS = ("indy7_singular_approach", "planar2_singular", "planar2_nonsingular",
+                       "modman6_regular_approach")
+
+
+def collect(experiments, out: Path, overrides: list[str], progress: Callable[[str], None] | None = None) -> dict:
+    from .runner import run_experiment
+
+    current: dict = {}
+    for name in experiments:
+        if progress:
+            progress(name)
+        result = run_experiment(CONFIG_DIR / "experiments" / f"{name}.yaml", out / name, overrides, plots=False)
+        current[name] = {label: {k: _num(m.get(k)) for k in METRICS + ("collision",)}
+                         for label, m in result.metrics.items()}
+    return current
+
+
+def _num(x):
+    if isinstance(x, bool):
+        return x
+    if x is None:
+        return None
+    return float(x) if math.isfinite(float(x)) else None
+
+
+def compare(current: dict, baseline: dict, rtol: float = 0.05, atol: float = 1e-3) -> list[dict]:
+    rows = []
+    for exp, ctrls in current.items():
+        for label, metrics in ctrls.items():
+            for key, value in metrics.items():
+                base = baseline.get(exp, {}).get(label, {}).get(key)
+                if base is None or value is None or isinstance(value, bool):
+                    drift = (base is not None and value != base)
+                    change = None
+                else:
+                    change = value - base
+                    drift = abs(change) > rtol * abs(base) + atol
+                rows.append({"experiment": exp, "controller": label, "metric": key, "baseline": base,
+                             "current": value, "change": change, "drift": bool(drift),
+                             "new": base is None and value is not None})
+    return rows
+
+
+def plot(rows: list[dict], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    keys = [k for k in METRICS if any(r["metric"] == k for r in rows)]
+    fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.6 * len(keys)), squeeze=False)
+    for ax, key in zip(axes[:, 0], keys):
+        sel = [r for r in rows if r["metric"] == key]
+        x = np.arange(len(sel))
+        base = [np.nan if r["baseline"] is None else r["baseline"] for r in sel]
+        cur = [np.nan if r["current"] is None else r["current"] for r in sel]
+        ax.bar(x - 0.2, base, 0.4, label="baseline", color="lightgray", edgecolor="gray")
+        colors = ["tab:red" if r["drift"] else "tab:blue" for r in sel]
+        ax.bar(x + 0.2, cur, 0.4, label="current", color=colors)
+        ax.set_xticks(x, [f"{r['experiment']}\n{r['controller']}" for r in sel], fontsize=6, rotation=30, ha="right")
+        ax.set_ylabel(key, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title("regression: baseline (grey) vs current (blue; red = drift)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def run_regression(out: Path, experiments=DEFAULT_EXPERIMENTS, overrides=None, update_baseline=False,
+                   baseline_path: Path = BASELINE, progress=None, rtol: float = 0.05) -> tuple[list[dict], Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    current = collect(experiments, out, overrides or [], progress)
+    baseline = json.loads(baseline_path.read_text()) if baseline_path.exists() else {}
+    rows = compare(current, baseline, rtol=rtol)
+    (out / "regression.json").write_text(json.dumps({"current": current, "baseline": baseline, "rows": rows},
+                                                    indent=2))
+    png = plot(rows, out / "regression.png")
+    if update_baseline:
+        baseline_path.parent.mkdir(parents=True, exist_ok=True)
+        merged = {**baseline, **current}
+        baseline_path.write_text(json.dumps(merged, indent=2, sort_keys=True) + "\n")
+    return rows, png
