@@ -8,8 +8,8 @@ packed input and one packed output, and compiles it (:mod:`invariance.compiled`,
 by a hash of the generated code, i.e. keyed by the constraint set and its sizes).
 
 Per control step (:meth:`ConstraintEvaluator.evaluate`): one Pinocchio pass for the points
-(:mod:`invariance.point_motion`), the manipulability eigen-pairs and their derivatives for points
-with a preparatory constraint (:mod:`invariance.manipulability`, A.3), packing into the input
+(:mod:`invariance.point_motion`), the major eigen-pair and its time derivative for points with a
+preparatory constraint (:mod:`invariance.major_axis`, A.3 along Ȧ), packing into the input
 buffer, one compiled call, and for U = τ the conversion (5.1.9)
 
     A_τ = A M⁻¹,   b_τ = b + A M⁻¹ (c + g).
@@ -25,7 +25,7 @@ import numpy as np
 from .compiled import CompiledFunction
 from .constraints import CartesianConstraint, Constraint, JointConstraint
 from .control_points import ControlPoint, ControlPointSet
-from .manipulability import manipulability
+from .major_axis import inverse_mass_rate, major_axis_rates
 from .point_motion import PointMotion
 from .preparatory import PreparatoryConstraint
 
@@ -213,11 +213,12 @@ class ConstraintEvaluator:
                 self._prep_points.setdefault(e.constraint.weight, set()).update(int(p) for p in e.points)
         self._manip = {}
         for w, pts in self._prep_points.items():
-            pts = sorted(pts)
-            cps = ControlPointSet(cset.model, [cset.points[i] for i in pts])
+            pts = np.array(sorted(pts), dtype=int)
             slot = -np.ones(len(cset.points), dtype=int)
             slot[pts] = np.arange(len(pts))
-            self._manip[w] = (cps, slot)
+            self._manip[w] = (pts, slot)
+        if "dynamic" in self._manip:
+            self._mdata = cset.model.createData()
         self.refresh_params()
 
     def _partners(self) -> np.ndarray:
@@ -250,14 +251,13 @@ class ConstraintEvaluator:
         if objects is None:
             objects = Objects(np.zeros((max(self.cset.n_objects, 1), 3)) + 1e6)
         manip, repeated_pt = {}, {}
-        for w, (cps, slot) in self._manip.items():
-            ms = manipulability(cps, q, weight=w, selection="translational")
-            lam1 = ms.lam[:, 0]
-            u1 = ms.U[:, :, 0]
-            dlam1 = ms.dlam[:, :, 0] @ dq
-            du1 = np.einsum("pkm,k->pm", ms.dU[:, :, :, 0], dq)
+        for w, (pts, slot) in self._manip.items():
+            W = Wdot = None
+            if w == "dynamic":
+                W, Wdot = inverse_mass_rate(self.cset.model, self._mdata, q, dq)
+            lam1, u1, dlam1, du1, rep = major_axis_rates(st.Jv[pts], st.Jdot_v[pts], W, Wdot)
             manip[w] = (slot, np.column_stack([lam1, u1, dlam1, du1]))
-            repeated_pt[w] = ms.degenerate[:, 0, 1]
+            repeated_pt[w] = rep
         prep_rep = []
         for (e, _, d, N), V in zip(self._layout, self._views):
             c = e.constraint

@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .control_points import ControlPoint, ControlPointSet, _skew_batch
+from .control_points import ControlPoint, ControlPointSet
 
 
 @dataclass
@@ -31,6 +31,16 @@ class PointMotionState:
     Jdot_v: np.ndarray
     Jdot_dq: np.ndarray
     rotations: np.ndarray  # (P, 3, 3) R_sc of the parent joint frames (for tests of (5.3.17))
+
+
+# vec(skew(p)) = p @ _SKEW: skew matrices of all points in one matmul
+_SKEW = np.zeros((3, 9))
+_SKEW[2, 1] = _SKEW[0, 5] = _SKEW[1, 6] = -1.0  # [0,1] = -p_z, [1,2] = -p_x, [2,0] = -p_y
+_SKEW[1, 2] = _SKEW[2, 3] = _SKEW[0, 7] = 1.0   # [0,2] = p_y, [1,0] = p_z, [2,1] = p_x
+
+
+def _skew(p):
+    return (p @ _SKEW).reshape(-1, 3, 3)
 
 
 class PointMotion:
@@ -52,13 +62,14 @@ class PointMotion:
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, dq)
         J, dJ = data.J, data.dJ
-        R = np.array([data.oMi[j].rotation for j in self._joints])[self._slot]
-        t = np.array([data.oMi[j].translation for j in self._joints])[self._slot]
+        H = np.array([data.oMi[j].homogeneous for j in self._joints])[self._slot]
+        R, t = H[:, :3, :3], H[:, :3, 3]
         p = np.einsum("pij,pj->pi", R, self.cps.local_positions) + t
-        Sp = _skew_batch(p)
-        Jv = (J[None, :3] - Sp @ J[None, 3:]) * self._sup
+        n = self.n
+        X = _skew(p) @ np.hstack([J[3:], dJ[3:]])  # p × ω_j, p × ω̇_j
+        Jv = (J[None, :3] - X[:, :, :n]) * self._sup  # v_j + ω_j × p
         pd = Jv @ dq
-        Jdv = (dJ[None, :3] - Sp @ dJ[None, 3:] - _skew_batch(pd) @ J[None, 3:]) * self._sup
+        Jdv = (dJ[None, :3] - X[:, :, n:] - _skew(pd) @ J[3:]) * self._sup
         return PointMotionState(positions=p, velocities=pd, Jv=Jv, Jdot_v=Jdv, Jdot_dq=Jdv @ dq, rotations=R)
 
     def dynamics(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
