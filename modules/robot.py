@@ -145,6 +145,19 @@ class Robot:
     def tool_pose(self, q, tool: str | None = None) -> np.ndarray:
         return self.frame_pose(q, tool or self.tool_frames[0])
 
+    def module_transform(self, q, i: int) -> np.ndarray:
+        """Modular kinematics of module i (3.2.6): T_{p_pa^i, p_pa^{i+1}} from its parent port frame
+        to the parent port frame of its (first) child module; for the base, T_{0, p_pa^1}."""
+        child = next((k for k, m in enumerate(self.modules) if m.parent == i), None)
+        if child is None:
+            raise ValueError(f"module {i} ({self.modules[i].label}) has no child module")
+        c = self.modules[child]
+        T_child = self.frame_pose(q, f"{c.label}_{c.parent_port}")
+        m = self.modules[i]
+        if m.parent_port is None:
+            return lie.inverse(self.tree.base_pose) @ T_child
+        return lie.inverse(self.frame_pose(q, f"{m.label}_{m.parent_port}")) @ T_child
+
     def jacobian(self, q, frame: str, point=None) -> np.ndarray:
         """6 x dof Jacobian of a point on a frame, world-aligned, rows ordered (ω, v) as in the thesis:
         ``J @ dq = (ω, ṗ)`` with ω the angular velocity and ṗ the velocity of the point, both in world

@@ -97,3 +97,19 @@ def test_algorithm_1_lumps_inactive_gripper_jaws_into_the_last_link():
     assert np.allclose(robot.tree.inertias[5], G, atol=1e-12)
     assert robot.tree.inertias[5][3, 3] == pytest.approx(0.4 + 1.06)
     assert robot.total_mass == pytest.approx(3.0 + 4.8 + 3.88 + 3.4 + 3.4 + 2.2 + 1.06)
+
+
+def test_forward_kinematics_is_the_product_of_modular_kinematics(rng):
+    """(3.2.4): T_0e = T_{0,p_pa^1} T_{p_pa^1,p_pa^2} ... T_{p_pa^{m-1},p_pa^m} T_{p_pa^m,e}."""
+    robot = assemble("modman7")
+    last = robot.modules[-1]
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        T = np.eye(4)
+        for i in range(len(robot.modules) - 1):
+            T = T @ robot.module_transform(q, i)
+        T_end = lie.inverse(robot.frame_pose(q, f"{last.label}_{last.parent_port}")) @ robot.tool_pose(q)
+        assert np.allclose(T @ T_end, robot.tool_pose(q), atol=1e-12)
+        # a link module has no joint: its modular kinematics is constant, port to port
+        link_a = next(k for k, m in enumerate(robot.modules) if m.module.name == "LinkA")
+        assert np.allclose(robot.module_transform(q, link_a), robot.module_transform(np.zeros(robot.dof), link_a))
