@@ -105,3 +105,30 @@ def test_point_motion_jdot_against_control_point_set_derivatives(name):
         Jdot = np.einsum("pkrj,k->prj", kin.djacobians[:, :, 3:], dq)
         np.testing.assert_allclose(st.Jdot_v, Jdot, atol=1e-10)
         np.testing.assert_allclose(st.positions, kin.positions, atol=1e-12)
+
+
+@pytest.mark.parametrize("weight", ["kinematic", "dynamic"])
+def test_major_axis_rates_equal_full_eigen_derivatives(weight):
+    """λ̇1, u̇1 along Ȧ (invariance.major_axis) = Σ_k ∂/∂q_k q̇_k from invariance.manipulability (4.3.40)."""
+    from invariance.major_axis import inverse_mass_rate, major_axis_rates
+    from invariance.manipulability import manipulability
+
+    robot, model = robot_model("indy7")
+    pts = [ControlPoint(frame="tool"), ControlPoint(link=4, offset=(0.05, 0.0, 0.1))]
+    pm, cps = PointMotion(model, pts), ControlPointSet(model, pts)
+    data = model.createData()
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q, dq = robot.random_configuration(rng), rng.normal(size=6)
+        st = pm.evaluate(q, dq)
+        W = Wd = None
+        if weight == "dynamic":
+            W, Wd = inverse_mass_rate(model, data, q, dq)
+        lam1, u1, dlam1, du1, rep = major_axis_rates(st.Jv, st.Jdot_v, W, Wd)
+        ms = manipulability(cps, q, weight=weight)
+        np.testing.assert_allclose(lam1, ms.lam[:, 0], rtol=1e-12)
+        np.testing.assert_allclose(np.abs(np.einsum("pm,pm->p", u1, ms.U[:, :, 0])), 1.0, atol=1e-12)
+        sgn = np.sign(np.einsum("pm,pm->p", u1, ms.U[:, :, 0]))[:, None]
+        np.testing.assert_allclose(dlam1, ms.dlam[:, :, 0] @ dq, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(du1, sgn * np.einsum("pkm,k->pm", ms.dU[:, :, :, 0], dq), rtol=1e-8, atol=1e-9)
+        assert not rep.any()

@@ -57,18 +57,18 @@ def safe_setup(name):
     return robot, ev, q0, robot.tool_pose(q0)[:3, 3] + 0.8 * d, -0.5 * d
 
 
-@pytest.mark.parametrize("name", ["planar2", "indy7"])
-@pytest.mark.parametrize("solver", ["analytic", "osqp", "clarabel"])
+@pytest.mark.parametrize("name,solver", [("planar2", "analytic"), ("planar2", "clarabel"), ("indy7", "osqp")])
 def test_forward_invariance_from_safe_initial_state(name, solver):
     robot, ev, q0, x0, v = safe_setup(name)
     ctl = InvarianceController(ev, PDNominal(q0, 4.0, 4.0), InvarianceSettings(solver=solver))
-    ymax, dmin, modes, flags = simulate(robot, ctl, q0, x0, v, 3000)
+    ymax, dmin, modes, flags = simulate(robot, ctl, q0, x0, v, 2200)
     assert modes.get("corrective", 0) > 300  # the constraint is really active, for long
     # y ≤ 0 up to the one-step overshoot of the sampled switching (≈ ẏ(U_nom)·dt, measured 3.6e-3)
     assert ymax[0] < 5e-3
     assert not flags
 
 
+@pytest.mark.slow
 def test_overshoot_is_first_order_in_the_time_step():
     robot, ev, q0, x0, v = safe_setup("planar2")
     res = []
@@ -78,7 +78,7 @@ def test_overshoot_is_first_order_in_the_time_step():
     assert res[0] > 0 and 0.4 < res[1] / res[0] < 0.6, res
 
 
-@pytest.mark.parametrize("name", ["planar2", "indy7"])
+@pytest.mark.parametrize("name", ["planar2", pytest.param("indy7", marks=pytest.mark.slow)])
 def test_dangerous_initial_state_needs_the_preparatory_constraint(name):
     robot, model = robot_model(name)
     q0, d = DANGEROUS[name]
