@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import body_jacobian, kinematics_for
-from .se3 import inverse, log6, pose_error
+from .se3 import inverse, log6
 
 
 @dataclass(frozen=True)
@@ -77,14 +77,13 @@ def damped_pinv(J: np.ndarray, epsilon: float = 1e-3, max_damping: float = 0.05,
 
 
 def _error(T, T_des, task):
+    """(error vector, ‖p_d - p‖, ‖log3(Rᵀ R_d)‖): for the pose task the body twist
+    V_b = log6(T⁻¹ T_d), whose angular part is log3(Rᵀ R_d) itself."""
+    dp = float(np.linalg.norm(T_des[:3, 3] - T[:3, 3]))
     if task == "position":
-        return T_des[:3, 3] - T[:3, 3]
-    return log6(inverse(T) @ T_des)
-
-
-def _residuals(T, T_des, task):
-    dp, dr = pose_error(T, T_des)
-    return (dp, 0.0) if task == "position" else (dp, dr)
+        return T_des[:3, 3] - T[:3, 3], dp, 0.0
+    e = log6(inverse(T) @ T_des)
+    return e, dp, float(np.linalg.norm(e[:3]))
 
 
 def _attempt(kin, T_des, q, opt: IKOptions, clip=True):
@@ -98,7 +97,7 @@ def _attempt(kin, T_des, q, opt: IKOptions, clip=True):
     since_gain, it = 0, 0
     for it in range(1, opt.max_iterations + 1):
         T, J = kin.pose_jacobian(q)
-        dp, dr = _residuals(T, T_des, opt.task)
+        e, dp, dr = _error(T, T_des, opt.task)
         score = max(dp, dr)
         if score < 0.99 * best[0]:
             since_gain = 0
@@ -111,7 +110,6 @@ def _attempt(kin, T_des, q, opt: IKOptions, clip=True):
         if since_gain >= opt.stall_iterations:
             break
         Jt = J[3:] if opt.task == "position" else body_jacobian(T, J)
-        e = _error(T, T_des, opt.task)
         scale = min(1.0, (float(np.linalg.norm(e)) / opt.damping_error) ** 2)
         dq = damped_pinv(Jt * free, opt.singular_epsilon, opt.max_damping, scale) @ e
         big = np.max(np.abs(dq))
