@@ -50,7 +50,7 @@ class InvarianceSettings:
     socp_radius: float = 10.0
     socp_solver: str = "analytic"  # analytic | clarabel
     socp_keep_repulsive: bool = False
-    prep_violation_tol: float = 1e-6
+    prep_violation_tol: float = 0.05  # y_p above this: dangerous state (SOCP); 0 < y_p ≤ tol: an ordinary invariance row (the one-step overshoot of the sampled loop)
     zero_row_tol: float = 1e-9
     brake_gain: float = 10.0
     restoring_gain: float = 0.0  # α ≥ 0: active rows get ẏ ≤ -α max(y, 0) (0: (5.2.15) as printed)

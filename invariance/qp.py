@@ -72,12 +72,17 @@ def analytic_correction(u_nom, A, b, rcond: float = 1e-10) -> QPResult:
 
 
 class OsqpCorrection:
-    """Persistent OSQP object for (5.2.15) with up to ``m_max`` rows and box bounds."""
+    """Persistent OSQP object for (5.2.15) with up to ``m_max`` rows and box bounds.
+
+    Polishing is off by default: OSQP 1.x prints "Polishing not needed - no active set detected"
+    to stdout on every solve without an active set, whatever ``verbose`` says (osqp/osqp issue
+    #785), which would flood a 1 kHz loop. Instead eps = 1e-8 (as accurate as polishing at 1e-6 on
+    the tests' random problems, at the same cost)."""
 
     name = "osqp"
 
-    def __init__(self, n: int, m_max: int, lb=None, ub=None, eps: float = 1e-6, max_iter: int = 4000,
-                 polish: bool = True):
+    def __init__(self, n: int, m_max: int, lb=None, ub=None, eps: float = 1e-8, max_iter: int = 4000,
+                 polish: bool = False):
         import osqp
 
         self.n, self.m_max = n, max(int(m_max), 1)

@@ -64,9 +64,11 @@ class ApproachTraj(_Strict):
 
 class SingularApproachTraj(_Strict):
     """Start on the singular direction u_m (smallest eigenvalue of A) of a control point at q0, at
-    ``distance``, and approach the point's initial position at ``speed`` (the scenario of Fig. 1.2)."""
+    ``distance``, and approach the point's initial position at ``speed`` (the scenario of Fig. 1.2).
+    ``axis: major`` uses the most mobile direction u1 instead (a safe approach)."""
 
     kind: Literal["singular_approach"]
+    axis: Literal["singular", "major"] = "singular"
     point: str
     distance: float = Field(gt=0)
     speed: float = Field(ge=0)
@@ -117,7 +119,7 @@ class RelativeThreshold(_Strict):
 
 class ControllerSpec(_Strict):
     label: str
-    type: Literal["hierarchical", "preparatory"] = "hierarchical"
+    type: Literal["hierarchical", "preparatory", "invariance"] = "hierarchical"
     potential: Optional[str] = "psd_distance"
     weight: Literal["kinematic", "dynamic"] = "kinematic"
     k_r: float = Field(default=1.0, ge=0)
@@ -131,6 +133,7 @@ class ControllerSpec(_Strict):
     direction: Optional[list[float]] = None  # preparatory: constant u_tar (else from the objects)
     selection: Optional[list[list[float]]] = None  # preparatory: Φ rows on (ω, v), e.g. planar (x, y)
     nominal: NominalSpec = NominalSpec()
+    invariance: dict = Field(default_factory=dict)  # type invariance: constraints, controller, nominal
     color: Optional[str] = None
 
 
@@ -152,7 +155,7 @@ class ExperimentSpec(_Strict):
     controller_defaults: dict = Field(default_factory=dict)
     controllers: list[dict] = Field(min_length=1)
     plots: list[Literal["mu", "V_r", "distance", "omega", "lambda1", "path", "mu_vs_distance", "joints",
-                        "control_time"]] = ["mu", "V_r", "distance"]
+                        "control_time", "h_r", "h_p", "mode"]] = ["mu", "V_r", "distance"]
     max_distance: float = Field(default=1.0, gt=0)
 
     @model_validator(mode="after")
@@ -169,7 +172,7 @@ class ExperimentSpec(_Strict):
     def controller_specs(self) -> list[ControllerSpec]:
         out = []
         for i, c in enumerate(self.controllers):
-            merged = {**self.controller_defaults, **c}
+            merged = deep_merge(self.controller_defaults, c)
             try:
                 out.append(ControllerSpec.model_validate(merged))
             except ValidationError as exc:
@@ -178,6 +181,14 @@ class ExperimentSpec(_Strict):
                     f"controllers[{i}] ({c.get('label', '?')}): key '{format_loc(tuple(err['loc']))}': "
                     f"{err['msg']} (value: {err.get('input')!r})") from None
         return out
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """``over`` on top of ``base``; nested mappings are merged key by key, everything else replaced."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:

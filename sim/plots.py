@@ -10,6 +10,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+CLIP_H = 3.0  # h - threshold above this is drawn at this value (a danger field explodes at contact)
+
+
 def _joint_distance(rec) -> np.ndarray:
     Q = rec.matrix("q")
     if len(Q) < 2:
@@ -72,6 +75,19 @@ def plot_experiment(result) -> list[Path]:
                 lines[0].set_label(label)
                 drawn = True
                 ax.set(xlabel="time [s]", ylabel="q [rad]")
+            elif kind in ("h_r", "h_p") and f"y_{kind[2]}" in a:
+                y = a[f"y_{kind[2]}"]
+                top = CLIP_H
+                ax.plot(t, np.minimum(y, top), **style)
+                name = "repulsive" if kind == "h_r" else "preparatory"
+                clipped = " (clipped at %g)" % top if np.nanmax(y) > top else ""
+                ax.set(xlabel="time [s]", ylabel=f"{name}: max over rows of h - threshold{clipped}")
+                drawn = True
+            elif kind == "mode" and "mode" in a:
+                ax.step(t, a["mode"], where="post", **style)
+                ax.set(xlabel="time [s]", ylabel="mode", yticks=[0, 1, 2, 3],
+                       yticklabels=["nominal", "corrective", "dangerous\ninitial", "fallback"])
+                drawn = True
             elif kind == "control_time" and "control_time" in a:
                 ax.hist(1e6 * a["control_time"], bins=60, histtype="step", label=label, color=c.color)
                 ax.set(xlabel="control step [µs]", ylabel="steps")
@@ -79,6 +95,9 @@ def plot_experiment(result) -> list[Path]:
         if not drawn:
             plt.close(fig)
             continue
+        if kind in ("h_r", "h_p"):
+            ax.axhline(0.0, color="grey", ls=":", lw=1.0)
+            ax.text(ax.get_xlim()[0], 0.0, " threshold", va="bottom", fontsize=8, color="grey")
         if kind == "V_r":
             first = next(iter(specs.values()))
             for level, name in ((first.v_danger, "danger"), (first.v_emergency, "emergency")):

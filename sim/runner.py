@@ -100,9 +100,9 @@ def _q0(spec: ExperimentSpec, dof: int) -> np.ndarray:
     return q0
 
 
-def _singular_direction(model, point: ControlPoint, q0, weight: str, sign: int, hint) -> np.ndarray:
+def _singular_direction(model, point: ControlPoint, q0, weight: str, sign: int, hint, axis="singular") -> np.ndarray:
     st = manipulability(ControlPointSet(model, [point]), q0, weight=weight)
-    u = st.U[0, :, -1]  # eigenvector of the smallest eigenvalue
+    u = st.U[0, :, -1 if axis == "singular" else 0]  # eigenvector of the smallest (largest) eigenvalue
     if hint is not None:
         u = u * (1.0 if u @ np.asarray(hint, float) >= 0 else -1.0)
     return sign * u
@@ -127,7 +127,7 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
                 raise ExperimentConfigError(f"objects.{o.name}.trajectory: unknown control point {name!r} "
                                             f"(control points: {list(points)})")
             if tr.kind == "singular_approach":
-                u = _singular_direction(model, points[name], q0, tr.weight, tr.sign, tr.hint)
+                u = _singular_direction(model, points[name], q0, tr.weight, tr.sign, tr.hint, tr.axis)
                 target = pos0[name]
                 start = target + tr.distance * u
                 entry["trajectory"]["resolved_start"] = start.tolist()
@@ -170,7 +170,62 @@ def _mu_threshold(c: ControllerSpec, model, points, robot, cache: dict):
     return c.mu_threshold
 
 
-def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_threshold=None) -> Callable:
+class InvarianceAdapter:
+    """The switching invariance controller of chapter 5 (:mod:`invariance.invariance_control`) as a
+    loop controller: joint accelerations U = q̈ from the objects' positions, velocities and
+    accelerations; records y of the repulsive (h_r - threshold) and preparatory rows, the mode
+    (0 nominal, 1 corrective, 2 dangerous initial state, 3 fallback), solver status and times."""
+
+    MODES = {"nominal": 0, "corrective": 1, "dangerous_initial": 2, "fallback": 3}
+
+    def __init__(self, controller, n_points: int):
+        from invariance.constraint_set import KIND_CODES
+
+        self.ctl = controller
+        self.rep, self.prep = KIND_CODES["cartesian"], KIND_CODES["preparatory"]
+
+    def __call__(self, t, q, dq, objects):
+        from invariance.constraint_set import Objects
+
+        states = list(objects.values())
+        objs = Objects(np.array([o.position for o in states]), np.array([o.velocity for o in states]),
+                       np.array([o.acceleration for o in states])) if states else None
+        u, info = self.ctl.step(q, dq, objs, t)
+        kind = self.ctl.ev.kind
+        y = np.asarray(info.y, float)
+        out = {"mode": float(self.MODES.get(info.mode, -1)), "status": info.status, "solver": info.solver,
+               "solve_time": info.solve_time, "eval_time": info.eval_time, "n_active": float(len(info.active)),
+               "flags": list(info.flags)}
+        if y.size == len(kind):
+            rep, prep = y[kind == self.rep], y[kind == self.prep]
+            out["y_r"] = float(rep.max()) if rep.size else np.nan
+            out["y_p"] = float(prep.max()) if prep.size else np.nan
+        return u, out
+
+
+def _invariance_config(c: ControllerSpec, spec: ExperimentSpec, q0) -> dict:
+    cfg = dict(c.invariance)
+    cfg["points"] = [{"name": p.name, "frame": p.frame, "link": p.link, "offset": list(p.offset)}
+                     for p in spec.control_points]
+    cfg["n_objects"] = max(1, len(spec.objects))
+    nominal = dict(cfg.get("nominal", {}))
+    nominal.setdefault("type", "pd")
+    if nominal.get("q_ref", "q0") == "q0":
+        nominal["q_ref"] = list(q0)
+    cfg["nominal"] = nominal
+    return cfg
+
+
+def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_threshold=None,
+                     spec: ExperimentSpec | None = None) -> Callable:
+    if c.type == "invariance":
+        from invariance.config import controller_from_config
+
+        try:
+            ctl = controller_from_config(model, _invariance_config(c, spec, q0))
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ExperimentConfigError(f"controller {c.label!r}: invariance: {exc}") from None
+        return InvarianceAdapter(ctl, len(points))
     if c.type == "preparatory":
         if c.potential is None:
             raise ExperimentConfigError(f"controller {c.label!r}: a preparatory controller needs a potential")
@@ -215,15 +270,16 @@ def run_experiment(path_or_spec, out: str | Path, overrides: list[str] | None = 
     for c in spec.controller_specs():
         lam_tar = _lam_tar(c, model, list(points.values()), robot, lam_cache)
         mu_th = _mu_threshold(c, model, list(points.values()), robot, lam_cache)
-        controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar, mu_th)
+        controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar, mu_th, spec)
         objects, resolved_objects = _build_objects(spec, model, points, q0)
         entry = c.model_dump()
         entry["lam_tar_resolved"] = np.atleast_1d(lam_tar).tolist()
         entry["mu_threshold_resolved"] = np.atleast_1d(mu_th).tolist()
         resolved_controllers.append(entry)
         recorder = Recorder(spec.dt)
+        command = "acceleration" if c.type == "invariance" else "velocity"
         with World(urdf, base_position=base[:3, 3], base_orientation=quat, dt=spec.dt, mode=spec.mode,
-                   q0=q0) as world:
+                   command=command, q0=q0) as world:
             measurer = Measurer(world, max_distance=spec.max_distance)
             cb = (lambda k, n, t, _l=c.label: progress(_l, k, n, t)) if progress else None
             run_loop(world, objects, _named_info(controller, list(points)), spec.duration, recorder, cb,
@@ -236,6 +292,7 @@ def run_experiment(path_or_spec, out: str | Path, overrides: list[str] | None = 
         recorder.write(out / slug(c.label), **thresholds)
         metrics[c.label] = m
         recorders[c.label] = recorder
+    _deviation_from_first(metrics, recorders)
     resolved["controllers_resolved"] = resolved_controllers
     resolved["objects_resolved"] = resolved_objects if spec.objects else []
     (out / "config.resolved.yaml").write_text(yaml.safe_dump(_plain(resolved), sort_keys=False))
@@ -255,7 +312,7 @@ def _named_info(controller, names):
         cmd, info = controller(t, q, dq, objects)
         out = {}
         for k, v in info.items():
-            a = np.asarray(v) if not isinstance(v, (str, bool)) else None
+            a = v if isinstance(v, np.ndarray) and np.issubdtype(v.dtype, np.number) else None
             if a is not None and a.ndim == 1 and a.size == len(names) and k != "cp_pos":
                 for name, x in zip(names, a):
                     out[f"{k}_{name}"] = float(x)
@@ -281,6 +338,18 @@ def _path_metrics(recorder: Recorder, robot) -> dict:
         if key in a:
             out[f"max_{key}"] = float(np.nanmax(a[key]))
     return out
+
+
+def _deviation_from_first(metrics: dict, recorders: dict) -> None:
+    """max_t ‖q(t) - q_first(t)‖_∞ against the first controller: how far the runs agree."""
+    labels = list(recorders)
+    if len(labels) < 2:
+        return
+    Q0 = recorders[labels[0]].matrix("q")
+    for label in labels[1:]:
+        Q = recorders[label].matrix("q")
+        k = min(len(Q), len(Q0))
+        metrics[label][f"max_joint_deviation_from_{slug(labels[0])}"] = float(np.max(np.abs(Q[:k] - Q0[:k])))
 
 
 def _quaternion(R: np.ndarray) -> tuple[float, float, float, float]:

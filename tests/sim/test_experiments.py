@@ -111,3 +111,31 @@ def test_invalid_experiment_names_the_key_and_line(tmp_path):
 def test_every_shipped_experiment_validates(path):
     spec, _ = load_experiment(path)
     assert spec.controller_specs()
+
+
+@pytest.fixture(scope="module")
+def invariance_runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ch5")
+    return {kind: run_experiment(EXP / f"indy7_invariance_{kind}.yaml", out / kind, ["duration=2.5"], plots=False)
+            for kind in ("safe", "dangerous")}
+
+
+def test_chapter5_safe_state_keeps_the_danger_field_below_threshold(invariance_runs):
+    r = invariance_runs["safe"]
+    for label in ("repulsive only", "repulsive + preparatory"):
+        y_r = _series(r, label, "y_r")
+        assert np.nanmax(y_r) < 0.02, label  # forward invariance, up to the sampled loop's overshoot
+        assert np.nanmax(y_r) > -0.05  # and the constraint did become active
+        assert r.metrics[label]["collision"] is False
+
+
+def test_chapter5_dangerous_state_needs_the_preparatory_constraint(invariance_runs):
+    r = invariance_runs["dangerous"]
+    rep, prep = r.metrics["repulsive only"], r.metrics["repulsive + preparatory"]
+    assert rep["collision"] is True  # A_r = 0: the object passes through the tool
+    assert prep["collision"] is False and prep["min_distance"] > 0.03
+    mode = _series(r, "repulsive + preparatory", "mode")
+    assert np.any(mode == 2)  # the SOCP (5.3.29) ran
+    y_p = _series(r, "repulsive + preparatory", "y_p")
+    assert y_p[0] > 1.0 and np.nanmin(y_p) < 0.0  # h_p driven below its threshold
+    assert np.all(_series(r, "repulsive only", "mode") != 2)
