@@ -337,6 +337,9 @@ def _path_metrics(recorder: Recorder, robot) -> dict:
     for key in ("V_r_max",):
         if key in a:
             out[f"max_{key}"] = float(np.nanmax(a[key]))
+    if "solve_time" in a:
+        st = a["solve_time"][np.isfinite(a["solve_time"])]
+        out.update(solve_time_mean=float(st.mean()), solve_time_p99=float(np.percentile(st, 99)))
     return out
 
 

@@ -139,3 +139,12 @@ def test_chapter5_dangerous_state_needs_the_preparatory_constraint(invariance_ru
     y_p = _series(r, "repulsive + preparatory", "y_p")
     assert y_p[0] > 1.0 and np.nanmin(y_p) < 0.0  # h_p driven below its threshold
     assert np.all(_series(r, "repulsive only", "mode") != 2)
+
+
+def test_chapter5_solvers_agree_on_the_same_run(tmp_path):
+    r = run_experiment(EXP / "indy7_invariance_solvers.yaml", tmp_path, ["duration=2.2"], plots=False)
+    key = "max_joint_deviation_from_osqp_analytic_socp"
+    assert r.metrics["Clarabel + Clarabel SOCP"][key] < 1e-6
+    assert r.metrics["analytic + analytic SOCP"][key] < 1e-6
+    for m in r.metrics.values():
+        assert m["collision"] is False and m["solve_time_mean"] < 2e-3

@@ -1,0 +1,35 @@
+name: indy7_invariance_solvers
+thesis: "Fig. 5.5 set-up, solved three ways: OSQP + analytic SOCP, Clarabel QP + Clarabel SOCP, analytic (5.2.16) + analytic SOCP"
+description: >-
+  Indy7-like arm, control point at the tool, the dangerous initial state: the arm stretched along +y, the object approaching the tool at 0.3 m/s along its singular direction (about -y), so A_r = 0. Repulsive constraint: the kinetostatic
+  danger field (5.4.31), k1 = 0.15, k2 = 0.05, γ = 1, threshold 1; preparatory constraint (5.3.23) from
+  the PSD distance with u_tar = ∂h_r/∂x/‖∂h_r/∂x‖, threshold 0.3. Input U = q̈, joint accelerations
+  bounded by 40 rad/s²; nominal: PD back to the initial state. Corrective input: OSQP (5.2.15);
+  dangerous initial state: the SOCP (5.3.29), analytic.
+robot: indy7
+q0_deg: [-90, 90, 0, 0, 0, 0]
+duration: 3.0
+control_points:
+  - {name: tool, frame: tool}
+objects:
+  - name: ball
+    radius: 0.05
+    trajectory: {kind: singular_approach, point: tool, distance: 0.6, speed: 0.3, hint: [0, 1, 0]}
+controller_defaults:
+  type: invariance
+  invariance:
+    constraints:
+      - type: danger_field  # the kinetostatic danger field (5.4.31)
+        k1: 0.15  # static safety distance: h_r = k1/‖x‖ ≤ 1 keeps ‖x‖ ≥ 0.15 m
+        k2: 0.05
+        gamma: 1.0
+        eps: 0.001
+        threshold: 1.0
+        preparatory: {k: 0.0, lam_tar: 1.0, threshold: 0.3, weight: kinematic}
+    controller: {solver: osqp, socp_solver: analytic, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0}
+    nominal: {q_ref: q0, kp: 4.0, kd: 4.0}
+controllers:
+  - {label: OSQP + analytic SOCP, invariance: {controller: {solver: osqp, socp_solver: analytic}}, color: tab:blue}
+  - {label: Clarabel + Clarabel SOCP, invariance: {controller: {solver: clarabel, socp_solver: clarabel}}, color: tab:orange}
+  - {label: analytic + analytic SOCP, invariance: {controller: {solver: analytic, socp_solver: analytic}}, color: tab:green}
+plots: [h_r, h_p, distance, control_time]
