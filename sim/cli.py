@@ -106,6 +106,14 @@ def cmd_run(args) -> int:
             print(f"  [{label}] {100 * k // n:3d}%  t = {t:6.3f} s", file=sys.stderr, flush=True)
 
     print(f"experiment {path} -> {out}", file=sys.stderr)
+    from .task_runner import is_task_file, run_task
+
+    if path.exists() and is_task_file(path):
+        result = run_task(path, out, args.set)
+        for k, v in result["metrics"].items():
+            print(f"  {k:<34} {v}")
+        print(f"wrote {out}/metrics.json, timeseries.csv, config.resolved.yaml in {time.perf_counter() - t0:.1f} s")
+        return 0
     result = run_experiment(path, out, args.set, progress=progress, plots=not args.no_plots)
     print(f"{'controller':<32} {'min dist [m]':>12} {'collision':>9} {'max V_r':>8} {'t danger':>8} "
           f"{'t emerg':>8} {'step mean/p99 [µs]':>19}")
