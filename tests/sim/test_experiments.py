@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from modules.catalog import CONFIG_DIR
+from modules.yaml_lines import load_plain
 from sim.experiment_config import ExperimentConfigError, load_experiment
 from sim.runner import run_experiment
 
@@ -109,6 +110,11 @@ def test_invalid_experiment_names_the_key_and_line(tmp_path):
 
 @pytest.mark.parametrize("path", sorted(EXP.glob("*.yaml")), ids=lambda p: p.stem)
 def test_every_shipped_experiment_validates(path):
+    from sim.task_runner import TASKS, is_task_file
+
+    if is_task_file(path):  # issue-7 tasks: their parameters are checked when they run
+        assert load_plain(path)["task"] in TASKS
+        return
     spec, _ = load_experiment(path)
     assert spec.controller_specs()
 
