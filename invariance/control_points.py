@@ -20,13 +20,16 @@ All points are evaluated at once with broadcast numpy (no Python loop over joint
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import logging
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from .mass_matrix import MassMatrixData, mass_matrix_derivatives
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ class ControlPointSet:
     The model must have only 1-dof joints (nq = nv = number of joints), as assembled robots do.
     """
 
-    def __init__(self, model: pin.Model, points: Sequence[ControlPoint]):
+    def __init__(self, model: pin.Model, points: Sequence[ControlPoint], compiled: bool = True):
         if model.nq != model.nv or model.njoints - 1 != model.nv:
             raise ValueError(
                 f"ControlPointSet needs 1-dof joints only (nq={model.nq}, nv={model.nv}, "
@@ -85,6 +88,8 @@ class ControlPointSet:
         self.points = tuple(points)
         n = model.nv
         self.n = n
+        self.eye = np.eye(n)  # W = I of the kinematic measures (shared, read-only)
+        self.eye.setflags(write=False)
         idx_v = np.array([model.joints[j].idx_v for j in range(1, model.njoints)])
         self._vcol = idx_v  # velocity column of joint id j+1
         parent_joint, local = [], []
@@ -114,6 +119,8 @@ class ControlPointSet:
         self._mask_rest = (mm * (1.0 - anc[None, :, :]))[:, :, None, :]
         self._mask_w = (sup[:, None, :] * anc[None, :, :])[:, :, None, :]
         self._perm = np.r_[3:6, 0:3]
+        self.compiled = compiled  # manipulability() through :mod:`invariance.kernel` (one C call)
+        self._kernels = {}
 
     def _resolve(self, cp: ControlPoint) -> tuple[int, pin.SE3]:
         model = self.model
@@ -155,6 +162,32 @@ class ControlPointSet:
     def mass_matrix(self, q: np.ndarray) -> MassMatrixData:
         """M, M⁻¹ and ∂M⁻¹/∂q_k = -M⁻¹ ∂M/∂q_k M⁻¹ (A.2.14); call after :meth:`kinematics`(q)."""
         return mass_matrix_derivatives(self.model, self.data, q, self._mass_cache())
+
+    def kernel(self, weight: str, Phi: np.ndarray):
+        """The compiled :class:`~invariance.kernel.ManipulabilityKernel` for (W, Φ), built on first
+        use; None if compiled evaluation is off or the kernel cannot be built (numpy path)."""
+        key = (weight, Phi.shape, Phi.tobytes())
+        if key not in self._kernels:
+            kern = None
+            if self.compiled:
+                from .kernel import ManipulabilityKernel
+
+                try:
+                    kern = ManipulabilityKernel(self, weight, Phi)
+                except Exception as exc:  # noqa: BLE001 - e.g. a joint type exp6 does not describe
+                    log.warning("invariance: no manipulability kernel for %s (%s); using numpy", self.model.name, exc)
+            self._kernels[key] = kern
+        return self._kernels[key]
+
+    def eigen_kernel(self, m: int):
+        """The compiled :class:`~invariance.kernel.EigenKernel` for m x m manipulability matrices."""
+        key = ("eig", m)
+        if key not in self._kernels:
+            from .kernel import EigenKernel
+            from .measure import EIG_GAP_RTOL
+
+            self._kernels[key] = EigenKernel(len(self), self.n, m, EIG_GAP_RTOL)
+        return self._kernels[key]
 
     def _mass_cache(self):
         if not hasattr(self, "_mcache"):

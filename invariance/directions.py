@@ -64,19 +64,37 @@ def repulsive_direction(state: ManipulabilityState, obstacles, potential=None) -
     """
     if state.selection is not TRANSLATIONAL:
         raise ValueError("a repulsive target direction needs the translational selection Φ = (0 I)")
-    potential = potential or InverseDistance()
     pos = state.kin.positions
-    x = pos - np.broadcast_to(np.asarray(obstacles, dtype=float), pos.shape)
-    psi = potential.gradient(x)
-    H = potential.hessian(x)
-    npsi = np.linalg.norm(psi, axis=-1)
-    undef = (npsi <= 1e-150) | (np.linalg.norm(x, axis=-1) <= R_FLOOR)
+    x = pos - np.asarray(obstacles, dtype=float)  # (P, 3), broadcast
+    rx = _norm(x)
+    if potential is None:  # InverseDistance inline (the same formulas, fewer numpy calls)
+        r = np.maximum(rx, R_FLOOR)
+        r3 = r**3
+        psi = -x / r3[:, None]
+        H = 3.0 * x[:, :, None] * x[:, None, :] / (r**5)[:, None, None]
+        H -= _EYE3 / r3[:, None, None]
+    else:
+        psi = potential.gradient(x)
+        H = potential.hessian(x)
+    npsi = _norm(psi)
+    undef = (npsi <= 1e-150) | (rx <= R_FLOOR)
     npsi_s = np.where(undef, 1.0, npsi)
-    u = np.where(undef[:, None], np.array([1.0, 0.0, 0.0]), psi / npsi_s[:, None])
-    Jv = state.kin.jacobians[:, 3:]  # (P, 3, n) world-aligned
-    dpsi = H @ Jv  # (P, 3, n) (4.4.47)
-    proj = (np.eye(3)[None] - u[:, :, None] * u[:, None, :]) / npsi_s[:, None, None]  # (4.4.46)
+    u = psi / npsi_s[:, None]
+    if undef.any():
+        u[undef] = (1.0, 0.0, 0.0)
+    dpsi = H @ state.kin.jacobians[:, 3:]  # (P, 3, n) (4.4.47), world-aligned J_v
+    proj = (_EYE3 - u[:, :, None] * u[:, None, :]) / npsi_s[:, None, None]  # (4.4.46)
     du = np.swapaxes(proj @ dpsi, -1, -2)  # (P, n, 3)
-    du = np.where(undef[:, None, None], 0.0, du)
-    status = np.where(undef, int(Status.UNDEFINED), int(Status.OK)).astype(np.int8)
+    if undef.any():
+        du[undef] = 0.0
+    status = undef.astype(np.int8) * np.int8(Status.UNDEFINED)
     return TargetDirection(u=u, du=du, status=status)
+
+
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    """‖x‖ over the last axis, the same bits as np.linalg.norm(x, axis=-1) (fewer Python layers)."""
+    return np.sqrt(np.add.reduce(x * x, axis=-1))

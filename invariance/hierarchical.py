@@ -26,7 +26,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .control_points import ControlPoint, ControlPointSet
-from .directions import repulsive_direction
+from .directions import _norm, repulsive_direction
 from .manipulability import manipulability
 from .potentials import potential as get_potential
 
@@ -88,21 +88,22 @@ class HierarchicalController:
         if obj.size == 0:
             qdot_t = self.nominal(t, q, dq) if self.nominal else np.zeros(n)
             return self._limit(qdot_t), {"omega1": 0.0, "omega2": 0.0, "V_r_max": 0.0}
-        x = pos[:, None, :] - obj[None, :, :]  # (P, O, 3)
-        r = np.linalg.norm(x, axis=-1)
-        nearest = np.argmin(r, axis=1)
-        x_obj = obj[nearest]
+        if len(obj) == 1:
+            x_obj = np.broadcast_to(obj[0], pos.shape)
+        else:
+            x = pos[:, None, :] - obj[None, :, :]  # (P, O, 3)
+            x_obj = obj[np.argmin(_norm(x), axis=1)]
         x_rel = pos - x_obj
-        dist = np.maximum(np.linalg.norm(x_rel, axis=-1), 1e-12)
+        dist = np.maximum(_norm(x_rel), 1e-12)
         V_r = 1.0 / dist
-        psi = -x_rel / dist[:, None] ** 3
+        psi = -x_rel / (dist**3)[:, None]
         Jv = state.kin.jacobians[:, 3:]  # (P, 3, n)
-        dVr = np.einsum("pi,pin->pn", psi, Jv)  # (4.4.43)
+        dVr = (psi[:, None, :] @ Jv)[:, 0]  # (4.4.43)
         qdot_r = -p.k_r * dVr.sum(axis=0)  # (4.4.52)
 
         target = repulsive_direction(state, x_obj)
-        A = state.A
-        mu = np.sqrt(np.maximum(np.einsum("pi,pij,pj->p", target.u, A, target.u), 0.0))  # (4.4.44)
+        u = target.u
+        mu = np.sqrt(np.maximum(np.add.reduce(u * (state.A @ u[:, :, None])[..., 0], axis=-1), 0.0))  # (4.4.44)
         if self._potential is not None:
             res = self._potential(state, target, lam_tar=p.lam_tar, k=p.k, alpha=p.alpha, beta=p.beta,
                                   gamma=p.gamma, **p.potential_params)
@@ -112,13 +113,13 @@ class HierarchicalController:
             qdot_p = np.zeros(n)
             V_p = np.zeros(len(mu))
 
-        eta = np.max((V_r - self._v_d) / (self._v_e - self._v_d))  # (4.4.51)
-        omega1 = float(np.clip(eta, 0.0, 1.0))  # (4.4.50)
+        eta = float(np.max((V_r - self._v_d) / (self._v_e - self._v_d)))  # (4.4.51)
+        omega1 = min(max(eta, 0.0), 1.0)  # (4.4.50)
         if self._potential is None:
             omega2 = 0.0
         else:
-            zeta = np.max(1.0 - mu / self._mu_th)  # (4.4.57), corrected
-            omega2 = float(np.clip(zeta, 0.0, 1.0))  # (4.4.56)
+            zeta = float(np.max(1.0 - mu / self._mu_th))  # (4.4.57), corrected
+            omega2 = min(max(zeta, 0.0), 1.0)  # (4.4.56)
         rr = float(qdot_r @ qdot_r)
         projected = bool(qdot_p @ qdot_r < 0.0 and rr > 0.0)
         if projected:  # (4.4.54)

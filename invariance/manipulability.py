@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from .control_points import ControlPointSet, PointKinematics
 from .mass_matrix import MassMatrixData
@@ -89,6 +90,17 @@ def manipulability_matrix(Js, dJs, W=None, dW=None):
     return A, dA
 
 
+_OFFDIAG: dict[int, np.ndarray] = {}
+
+
+def _offdiag(m: int) -> np.ndarray:
+    """~I (1, m, m) bool, built once per size."""
+    if m not in _OFFDIAG:
+        _OFFDIAG[m] = ~np.eye(m, dtype=bool)[None]
+        _OFFDIAG[m].setflags(write=False)
+    return _OFFDIAG[m]
+
+
 def eigen_decomposition(A: np.ndarray, dA: np.ndarray):
     """Sorted eigen-pairs of A and their derivatives (A.3.22)-(A.3.24), batched.
 
@@ -102,11 +114,9 @@ def eigen_decomposition(A: np.ndarray, dA: np.ndarray):
     dlam = np.diagonal(B, axis1=-2, axis2=-1)
     gap = lam[:, None, :] - lam[:, :, None]  # [p, j, i] = λi - λj
     scale = np.maximum(np.abs(lam[:, :1]), 1e-300)[:, :, None]
-    m = lam.shape[1]
-    offdiag = ~np.eye(m, dtype=bool)[None]
+    offdiag = _offdiag(lam.shape[1])
     degenerate = (np.abs(gap) <= EIG_GAP_RTOL * scale) & offdiag
-    safe = np.where(degenerate | ~offdiag, 1.0, gap)
-    F = np.where(degenerate | ~offdiag, 0.0, 1.0 / safe)  # F[j, i] = 1/(λi - λj)
+    F = np.divide(1.0, gap, out=np.zeros_like(gap), where=offdiag & ~degenerate)  # F[j, i] = 1/(λi - λj)
     dU = U[:, None] @ (F[:, None] * B)
     return lam, U, B, dlam, dU, degenerate
 
@@ -123,6 +133,10 @@ def manipulability(
     if weight not in ("kinematic", "dynamic"):
         raise ValueError(f"weight must be 'kinematic' (W = I) or 'dynamic' (W = M⁻¹), got {weight!r}")
     Phi = selection_matrix(selection)
+    if kin is None and mass is None:
+        kern = cps.kernel(weight, Phi)
+        if kern is not None:
+            return _compiled_state(cps, kern, np.asarray(q, dtype=float), weight, Phi)
     if kin is None:
         kin = cps.kinematics(q)
     if Phi is TRANSLATIONAL:
@@ -142,5 +156,21 @@ def manipulability(
     lam, U, B, dlam, dU, deg = eigen_decomposition(A, dA)
     return ManipulabilityState(
         kin=kin, selection=Phi, weight=weight, Js=Js, dJs=dJs, W=W, dW=dW, A=A, dA=dA,
+        lam=lam, U=U, B=B, dlam=dlam, dU=dU, degenerate=deg,
+    )
+
+
+def _compiled_state(cps: ControlPointSet, kern, q: np.ndarray, weight: str, Phi: np.ndarray) -> ManipulabilityState:
+    """The same state from one call of the compiled kernel (:mod:`invariance.kernel`) + eigh."""
+    Minv = pin.computeMinverse(cps.model, cps.data, q) if weight == "dynamic" else None
+    o = kern.evaluate(q, Minv)
+    kin = PointKinematics(q=q.copy(), positions=o["positions"], jacobians=o["jacobians"], djacobians=o["djacobians"])
+    W, dW = (o["W"], o["dW"]) if weight == "dynamic" else (cps.eye, None)
+    A, dA = o["A"], o["dA"]
+    lam, U = np.linalg.eigh(A)
+    lam, U = lam[:, ::-1], U[:, :, ::-1]
+    B, dlam, dU, deg = cps.eigen_kernel(Phi.shape[0]).evaluate(lam, U, dA)
+    return ManipulabilityState(
+        kin=kin, selection=Phi, weight=weight, Js=o["Js"], dJs=o["dJs"], W=W, dW=dW, A=A, dA=dA,
         lam=lam, U=U, B=B, dlam=dlam, dU=dU, degenerate=deg,
     )

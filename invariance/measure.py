@@ -61,8 +61,9 @@ def combine_status(*flags: tuple[np.ndarray, Status]) -> np.ndarray:
 def finalize(value: np.ndarray, gradient: np.ndarray, status: np.ndarray, placeholder) -> MeasureResult:
     """Apply the UNDEFINED rule (placeholder value, zero gradient) and return the result."""
     undef = status == Status.UNDEFINED
-    value = np.where(undef, placeholder, value)
-    gradient = np.where(undef[:, None], 0.0, gradient)
+    if undef.any():
+        value = np.where(undef, placeholder, value)
+        gradient = np.where(undef[:, None], 0.0, gradient)
     return MeasureResult(value=value, gradient=gradient, status=status.astype(np.int8))
 
 

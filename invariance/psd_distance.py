@@ -43,20 +43,22 @@ def psd_distance(
 ) -> MeasureResult:
     """l² of (4.3.38) and its gradient (4.3.39, corrected); rules in the module docstring."""
     c, dc, lam1, dlam1, zero, repeated = major_axis_terms(state, target)
-    lam_tar = np.broadcast_to(np.asarray(lam_tar, dtype=float), c.shape)
+    lam_tar = np.asarray(lam_tar, dtype=float)
     if np.any(lam_tar <= 0):
         raise ValueError("lam_tar must be positive")
     u1 = state.U[:, :, 0]
-    sin_t = np.linalg.norm(target.u - c[:, None] * u1, axis=-1)
-    theta = np.arctan2(sin_t, np.abs(c))
-    ridge = np.abs(c) <= RIDGE_ATOL
+    d = target.u - c[:, None] * u1
+    sin_t = np.sqrt(np.add.reduce(d * d, axis=-1))  # ‖u_tar - c u1‖
+    ac = np.abs(c)
+    theta = np.arctan2(sin_t, ac)
+    ridge = ac <= RIDGE_ATOL
     sgn = np.where(ridge, 1.0, np.sign(c))
     lam1s = np.maximum(lam1, VALUE_FLOOR)
     L = np.log(lam_tar / lam1s)
     value = theta**2 + k * L**2
     h = 1.0 / np.sinc(theta / np.pi)  # θ/sin θ
     grad = -2.0 * (h * sgn)[:, None] * dc - 2.0 * k * (L / lam1s)[:, None] * dlam1
-    status = np.where(ridge, int(Status.NONSMOOTH), int(Status.OK))
-    status = np.where(zero | repeated, int(Status.UNDEFINED), status)
+    status = ridge.astype(np.int8)  # Status.NONSMOOTH on the ridge, else OK
+    status[zero | repeated] = Status.UNDEFINED
     status = np.maximum(status, target.status)
     return finalize(value, grad, status, placeholder=value)

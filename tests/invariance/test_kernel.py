@@ -1,0 +1,59 @@
+"""The compiled manipulability path (invariance.kernel) equals the numpy reference path
+(ControlPointSet(compiled=False): Pinocchio FK/Jacobians + broadcast numpy) to ~1e-12."""
+import numpy as np
+import pytest
+
+from invariance.control_points import ControlPointSet
+from invariance.directions import repulsive_direction
+from invariance.kernel import ManipulabilityKernel
+from invariance.manipulability import TRANSLATIONAL, manipulability
+from invariance.psd_distance import psd_distance
+
+from .conftest import PLANAR_PHI, points_for
+
+TOL = 1e-12
+
+
+def _rel(a, b):
+    return np.abs(a - b).max() / max(1.0, np.abs(b).max())
+
+
+@pytest.mark.parametrize("robot", ["planar2", "indy7", "modman6", "tree7"])
+@pytest.mark.parametrize("weight", ["kinematic", "dynamic"])
+def test_compiled_state_equals_reference(robot, weight, request):
+    model = request.getfixturevalue(robot)
+    fast, ref = ControlPointSet(model, points_for(model)), ControlPointSet(model, points_for(model), compiled=False)
+    sels = [PLANAR_PHI, "translational"] if robot == "planar2" else ["translational", "full"]
+    rng = np.random.default_rng(3)
+    for sel in sels:
+        for _ in range(5):
+            q = rng.uniform(-np.pi, np.pi, model.nv)
+            a, b = manipulability(fast, q, weight=weight, selection=sel), manipulability(ref, q, weight=weight, selection=sel)
+            assert fast.kernel(weight, a.selection) is not None
+            for f in ("positions", "jacobians", "djacobians"):
+                assert _rel(getattr(a.kin, f), getattr(b.kin, f)) < TOL, f
+            for f in ("Js", "dJs", "W", "A", "dA", "lam", "dlam"):
+                assert _rel(getattr(a, f), getattr(b, f)) < TOL, f
+            if weight == "dynamic":
+                assert _rel(a.dW, b.dW) < TOL
+            ok = ~b.degenerate.any(axis=(1, 2))  # eigenvectors: unique up to sign when λ distinct
+            assert (a.degenerate == b.degenerate).all()
+            assert _rel(np.abs(a.U[ok]), np.abs(b.U[ok])) < 1e-10
+            if isinstance(sel, str) and sel == "translational":
+                x = rng.normal(size=3)
+                ra = psd_distance(a, repulsive_direction(a, x), lam_tar=2.0)
+                rb = psd_distance(b, repulsive_direction(b, x), lam_tar=2.0)
+                assert (ra.status == rb.status).all()
+                assert _rel(ra.value[ok], rb.value[ok]) < TOL and _rel(ra.gradient[ok], rb.gradient[ok]) < 1e-10
+
+
+def test_interpreted_fallback_matches_compiled(indy7):
+    cps = ControlPointSet(indy7, points_for(indy7))
+    q = np.random.default_rng(1).uniform(-2, 2, indy7.nv)
+    Minv = np.linalg.inv(np.eye(indy7.nv) + 0.1)
+    k_c = ManipulabilityKernel(cps, "dynamic", TRANSLATIONAL)
+    k_i = ManipulabilityKernel(cps, "dynamic", TRANSLATIONAL, compile=False)
+    assert k_c.compiled.mode == "compiled" and k_i.compiled.mode == "interpreted"
+    a, b = k_c.evaluate(q, Minv), k_i.evaluate(q, Minv)
+    for key in a:
+        assert _rel(a[key], b[key]) < 1e-14, key
