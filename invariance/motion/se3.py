@@ -4,6 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from modules.lie import inverse  # noqa: F401  (re-exported: T⁻¹ on SE(3))
+
 
 def log3(R: np.ndarray) -> np.ndarray:
     """ω ∈ R³ with exp([ω]) = R (Lynch & Park 3.2.3.3), robust near 0 and π (Pinocchio's log3)."""
@@ -14,14 +16,6 @@ def log6(T: np.ndarray) -> np.ndarray:
     """Twist (ω, v) with exp([V]) = T (Lynch & Park 3.3.3.2)."""
     m = pin.log6(pin.SE3(np.asarray(T, dtype=float)))
     return np.concatenate((m.angular, m.linear))
-
-
-def inverse(T: np.ndarray) -> np.ndarray:
-    R, p = T[:3, :3], T[:3, 3]
-    Ti = np.eye(4)
-    Ti[:3, :3] = R.T
-    Ti[:3, 3] = -R.T @ p
-    return Ti
 
 
 def pose_error(T: np.ndarray, T_des: np.ndarray) -> tuple[float, float]:
