@@ -16,6 +16,7 @@ import numpy as np
 
 from .manipulability import ManipulabilityState, TRANSLATIONAL
 from .measure import VALUE_FLOOR, Status
+from .measure_kernels import RepulsiveKernel
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,11 @@ def repulsive_direction(state: ManipulabilityState, obstacles, potential=None) -
     if state.selection is not TRANSLATIONAL:
         raise ValueError("a repulsive target direction needs the translational selection Φ = (0 I)")
     pos = state.kin.positions
+    if potential is None and state.compiled:
+        kern = RepulsiveKernel.get(len(pos), state.n, R_FLOOR)
+        if kern.ok:
+            u, du, undef = kern(pos, obstacles, state.kin.jacobians[:, 3:])
+            return TargetDirection(u=u, du=du, status=undef.astype(np.int8) * np.int8(Status.UNDEFINED))
     x = pos - np.asarray(obstacles, dtype=float)  # (P, 3), broadcast
     rx = _norm(x)
     if potential is None:  # InverseDistance inline (the same formulas, fewer numpy calls)

@@ -72,6 +72,7 @@ class HierarchicalController:
         self._v_e = np.broadcast_to(np.asarray(params.v_emergency, float), (P,))
         self._mu_th = np.broadcast_to(np.asarray(params.mu_threshold, float), (P,))
         self._vel = None if params.velocity_limits is None else np.asarray(params.velocity_limits, float)
+        self._inv_de = 1.0 / (self._v_e - self._v_d)
 
     @staticmethod
     def _positions(objects) -> np.ndarray:
@@ -89,7 +90,7 @@ class HierarchicalController:
             qdot_t = self.nominal(t, q, dq) if self.nominal else np.zeros(n)
             return self._limit(qdot_t), {"omega1": 0.0, "omega2": 0.0, "V_r_max": 0.0}
         if len(obj) == 1:
-            x_obj = np.broadcast_to(obj[0], pos.shape)
+            x_obj = obj[0]  # (3,), broadcast against the points
         else:
             x = pos[:, None, :] - obj[None, :, :]  # (P, O, 3)
             x_obj = obj[np.argmin(_norm(x), axis=1)]
@@ -103,7 +104,7 @@ class HierarchicalController:
 
         target = repulsive_direction(state, x_obj)
         u = target.u
-        mu = np.sqrt(np.maximum(np.add.reduce(u * (state.A @ u[:, :, None])[..., 0], axis=-1), 0.0))  # (4.4.44)
+        mu = np.sqrt(np.maximum(np.add.reduce(u * (state.A @ u[:, :, None])[:, :, 0], axis=-1), 0.0))  # (4.4.44)
         if self._potential is not None:
             res = self._potential(state, target, lam_tar=p.lam_tar, k=p.k, alpha=p.alpha, beta=p.beta,
                                   gamma=p.gamma, **p.potential_params)
@@ -113,12 +114,12 @@ class HierarchicalController:
             qdot_p = np.zeros(n)
             V_p = np.zeros(len(mu))
 
-        eta = float(np.max((V_r - self._v_d) / (self._v_e - self._v_d)))  # (4.4.51)
+        eta = float(((V_r - self._v_d) * self._inv_de).max())  # (4.4.51)
         omega1 = min(max(eta, 0.0), 1.0)  # (4.4.50)
         if self._potential is None:
             omega2 = 0.0
         else:
-            zeta = float(np.max(1.0 - mu / self._mu_th))  # (4.4.57), corrected
+            zeta = float((1.0 - mu / self._mu_th).max())  # (4.4.57), corrected
             omega2 = min(max(zeta, 0.0), 1.0)  # (4.4.56)
         rr = float(qdot_r @ qdot_r)
         projected = bool(qdot_p @ qdot_r < 0.0 and rr > 0.0)

@@ -317,8 +317,8 @@ class EigenKernel:
         """B (P, n, m, m), dlam (P, n, m), dU (P, n, m, m), degenerate (P, m, m) bool."""
         P, n, m = self.P, self.n, self.m
         buf, (a, b, c) = self._buf, self._sl
-        buf[a] = lam.ravel()
-        buf[b] = U.ravel()
+        buf[a].reshape(lam.shape)[...] = lam
+        buf[b].reshape(U.shape)[...] = U
         buf[c] = dA.ravel()
         out = self.compiled.call_buffer().copy()
         nb = self._nb

@@ -65,6 +65,7 @@ class ManipulabilityState:
     dlam: np.ndarray
     dU: np.ndarray
     degenerate: np.ndarray
+    compiled: bool = False  # from the compiled kernels: the measures may use theirs too
 
     @property
     def n(self) -> int:
@@ -172,5 +173,5 @@ def _compiled_state(cps: ControlPointSet, kern, q: np.ndarray, weight: str, Phi:
     B, dlam, dU, deg = cps.eigen_kernel(Phi.shape[0]).evaluate(lam, U, dA)
     return ManipulabilityState(
         kin=kin, selection=Phi, weight=weight, Js=o["Js"], dJs=o["dJs"], W=W, dW=dW, A=A, dA=dA,
-        lam=lam, U=U, B=B, dlam=dlam, dU=dU, degenerate=deg,
+        lam=lam, U=U, B=B, dlam=dlam, dU=dU, degenerate=deg, compiled=True,
     )

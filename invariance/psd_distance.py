@@ -24,6 +24,7 @@ import numpy as np
 from .directions import TargetDirection
 from .manipulability import ManipulabilityState
 from .measure import RIDGE_ATOL, VALUE_FLOOR, MeasureResult, Status, finalize
+from .measure_kernels import PSDKernel
 
 
 def major_axis_terms(state: ManipulabilityState, target: TargetDirection):
@@ -42,10 +43,16 @@ def psd_distance(
     state: ManipulabilityState, target: TargetDirection, lam_tar, k: float = 1.0
 ) -> MeasureResult:
     """l² of (4.3.38) and its gradient (4.3.39, corrected); rules in the module docstring."""
-    c, dc, lam1, dlam1, zero, repeated = major_axis_terms(state, target)
     lam_tar = np.asarray(lam_tar, dtype=float)
-    if np.any(lam_tar <= 0):
+    if (lam_tar <= 0).any():
         raise ValueError("lam_tar must be positive")
+    if state.compiled and state.m > 1:  # the same formulas and rules in one compiled call
+        kern = PSDKernel.get(len(state.lam), state.n, state.m)
+        if kern.ok:
+            value, grad, status = kern(state.lam[:, 0], state.dlam[:, :, 0], state.U[:, :, 0], state.dU[:, :, :, 0],
+                                       state.degenerate[:, 0, 1], target.u, target.du, target.status, lam_tar, k)
+            return MeasureResult(value=value, gradient=grad, status=status)
+    c, dc, lam1, dlam1, zero, repeated = major_axis_terms(state, target)
     u1 = state.U[:, :, 0]
     d = target.u - c[:, None] * u1
     sin_t = np.sqrt(np.add.reduce(d * d, axis=-1))  # ‖u_tar - c u1‖

@@ -57,3 +57,31 @@ def test_interpreted_fallback_matches_compiled(indy7):
     a, b = k_c.evaluate(q, Minv), k_i.evaluate(q, Minv)
     for key in a:
         assert _rel(a[key], b[key]) < 1e-14, key
+
+
+@pytest.mark.parametrize("weight", ["kinematic", "dynamic"])
+def test_compiled_measures_keep_the_rules(indy7, weight):
+    """Ridge (u_tar ⟂ u1), u_tar = ±u1, zero Jacobian, obstacle at the point: same status,
+    value and gradient from the compiled PSD / repulsive kernels as from numpy."""
+    from invariance.control_points import ControlPoint
+    from invariance.directions import constant_direction
+
+    pts = [ControlPoint(frame="tool"), ControlPoint(link=1), ControlPoint(link=3, offset=(0.1, 0.0, 0.0))]
+    fast, ref = ControlPointSet(indy7, pts), ControlPointSet(indy7, pts, compiled=False)
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        q = rng.uniform(-np.pi, np.pi, indy7.nv)
+        a, b = manipulability(fast, q, weight=weight), manipulability(ref, q, weight=weight)
+        assert a.compiled and not b.compiled
+        ok = b.lam[:, 0] > 1e-20  # link1's origin is on joint 1's axis: J = 0 up to rounding
+        for ua, ub in [(a.U[:, :, 0], b.U[:, :, 0]), (-a.U[:, :, 0], -b.U[:, :, 0]), (a.U[:, :, 1], b.U[:, :, 1]),
+                       (rng.normal(size=(3, 3)),) * 2]:
+            ra = psd_distance(a, constant_direction(a, ua), lam_tar=1.5, k=0.3)
+            rb = psd_distance(b, constant_direction(b, ub), lam_tar=1.5, k=0.3)
+            assert (ra.status[ok] == rb.status[ok]).all()
+            assert np.all(np.isfinite(ra.value)) and np.all(np.isfinite(ra.gradient))
+            assert _rel(ra.value[ok], rb.value[ok]) < 1e-10 and _rel(ra.gradient[ok], rb.gradient[ok]) < 1e-9
+        for xa, xb in [(a.kin.positions, b.kin.positions), (a.kin.positions + 1e-3,) * 2]:
+            ta, tb = repulsive_direction(a, xa), repulsive_direction(b, xb)
+            assert (ta.status == tb.status).all()
+            assert _rel(ta.u, tb.u) < 1e-12 and _rel(ta.du, tb.du) < 1e-10
