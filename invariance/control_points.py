@@ -165,7 +165,8 @@ class ControlPointSet:
 
     def kernel(self, weight: str, Phi: np.ndarray):
         """The compiled :class:`~invariance.kernel.ManipulabilityKernel` for (W, Φ), built on first
-        use; None if compiled evaluation is off or the kernel cannot be built (numpy path)."""
+        use; None (numpy path) if compiled evaluation is off, no C compiler works, or the kernel
+        cannot be built. Kernels own their buffers: one ControlPointSet per thread."""
         key = (weight, Phi.shape, Phi.tobytes())
         if key not in self._kernels:
             kern = None
@@ -176,6 +177,8 @@ class ControlPointSet:
                     kern = ManipulabilityKernel(self, weight, Phi)
                 except Exception as exc:  # noqa: BLE001 - e.g. a joint type exp6 does not describe
                     log.warning("invariance: no manipulability kernel for %s (%s); using numpy", self.model.name, exc)
+                if kern is not None and kern.compiled.mode != "compiled":
+                    kern = None  # interpreted CasADi is no faster than the numpy path (warning logged)
             self._kernels[key] = kern
         return self._kernels[key]
 

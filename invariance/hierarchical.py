@@ -28,6 +28,7 @@ import numpy as np
 from .control_points import ControlPoint, ControlPointSet
 from .directions import _norm, repulsive_direction
 from .manipulability import manipulability
+from .measure_kernels import StepKernel
 from .potentials import potential as get_potential
 
 Nominal = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
@@ -72,7 +73,7 @@ class HierarchicalController:
         self._v_e = np.broadcast_to(np.asarray(params.v_emergency, float), (P,))
         self._mu_th = np.broadcast_to(np.asarray(params.mu_threshold, float), (P,))
         self._vel = None if params.velocity_limits is None else np.asarray(params.velocity_limits, float)
-        self._inv_de = 1.0 / (self._v_e - self._v_d)
+        self._kernel = None  # StepKernel, built on the first compiled step (False: unavailable)
 
     @staticmethod
     def _positions(objects) -> np.ndarray:
@@ -83,7 +84,7 @@ class HierarchicalController:
         p = self.params
         q = np.asarray(q, float)
         n = q.size
-        state = manipulability(self.cps, q, weight=p.weight)
+        state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms
         pos = state.kin.positions  # (P, 3)
         obj = self._positions(objects)
         if obj.size == 0:
@@ -94,38 +95,18 @@ class HierarchicalController:
         else:
             x = pos[:, None, :] - obj[None, :, :]  # (P, O, 3)
             x_obj = obj[np.argmin(_norm(x), axis=1)]
-        x_rel = pos - x_obj
-        dist = np.maximum(_norm(x_rel), 1e-12)
-        V_r = 1.0 / dist
-        psi = -x_rel / (dist**3)[:, None]
-        Jv = state.kin.jacobians[:, 3:]  # (P, 3, n)
-        dVr = (psi[:, None, :] @ Jv)[:, 0]  # (4.4.43)
-        qdot_r = -p.k_r * dVr.sum(axis=0)  # (4.4.52)
-
         target = repulsive_direction(state, x_obj)
-        u = target.u
-        mu = np.sqrt(np.maximum(np.add.reduce(u * (state.A @ u[:, :, None])[:, :, 0], axis=-1), 0.0))  # (4.4.44)
+        res = None
         if self._potential is not None:
             res = self._potential(state, target, lam_tar=p.lam_tar, k=p.k, alpha=p.alpha, beta=p.beta,
                                   gamma=p.gamma, **p.potential_params)
-            qdot_p = -p.k_p * res.gradient.sum(axis=0)  # (4.4.53)
-            V_p = res.value
+        kern = self._step_kernel(state)
+        if kern is not None:
+            V_r, mu, qdot_a, eta, omega1, omega2, projected = kern(
+                pos, x_obj, state.kin.jacobians[:, 3:], target.u, state.A, None if res is None else res.gradient)
         else:
-            qdot_p = np.zeros(n)
-            V_p = np.zeros(len(mu))
-
-        eta = float(((V_r - self._v_d) * self._inv_de).max())  # (4.4.51)
-        omega1 = min(max(eta, 0.0), 1.0)  # (4.4.50)
-        if self._potential is None:
-            omega2 = 0.0
-        else:
-            zeta = float((1.0 - mu / self._mu_th).max())  # (4.4.57), corrected
-            omega2 = min(max(zeta, 0.0), 1.0)  # (4.4.56)
-        rr = float(qdot_r @ qdot_r)
-        projected = bool(qdot_p @ qdot_r < 0.0 and rr > 0.0)
-        if projected:  # (4.4.54)
-            qdot_p = qdot_p - qdot_r * (qdot_r @ qdot_p) / rr
-        qdot_a = (1.0 - omega2) * qdot_r + omega2 * qdot_p  # (4.4.55)
+            V_r, mu, qdot_a, eta, omega1, omega2, projected = self._combine(state, x_obj, target, res)
+        V_p = res.value if res is not None else np.zeros(len(mu))
         qdot_t = self.nominal(t, q, dq) if self.nominal is not None else np.zeros(n)
         if self._cartesian_fid is not None:  # (4.4.49)
             J = self._tool_jacobian(q)
@@ -134,11 +115,46 @@ class HierarchicalController:
         qdot = self._limit(qdot)
         worst = int(np.argmax(V_r))
         info = {
-            "V_r": V_r, "mu": mu, "V_p": V_p, "lambda1": state.lam[:, 0], "eta": float(eta), "omega1": omega1,
+            "V_r": V_r, "mu": mu, "V_p": V_p, "lambda1": state.lam[:, 0], "eta": eta, "omega1": omega1,
             "omega2": omega2, "projected": projected, "V_r_max": float(V_r[worst]), "mu_worst": float(mu[worst]),
             "cp_pos": pos,
         }
         return qdot, info
+
+    def _step_kernel(self, state):
+        """The compiled :class:`~invariance.measure_kernels.StepKernel` (compiled states only)."""
+        if not state.compiled:
+            return None
+        if self._kernel is None:
+            p = self.params
+            kern = StepKernel(len(self.cps), self.cps.n, self._potential is not None)
+            kern.set_params(self._v_d, self._v_e, self._mu_th, p.k_r, p.k_p)
+            self._kernel = kern if kern.ok else False
+        return self._kernel or None
+
+    def _combine(self, state, x_obj, target, res):
+        """The same arithmetic as :class:`StepKernel`, in numpy (reference path)."""
+        p = self.params
+        x_rel = state.kin.positions - x_obj
+        dist = np.maximum(_norm(x_rel), 1e-12)
+        V_r = 1.0 / dist
+        psi = -x_rel / (dist**3)[:, None]
+        dVr = (psi[:, None, :] @ state.kin.jacobians[:, 3:])[:, 0]  # (4.4.43)
+        qdot_r = -p.k_r * dVr.sum(axis=0)  # (4.4.52)
+        u = target.u
+        mu = np.sqrt(np.maximum(np.add.reduce(u * (state.A @ u[:, :, None])[:, :, 0], axis=-1), 0.0))  # (4.4.44)
+        qdot_p = -p.k_p * res.gradient.sum(axis=0) if res is not None else np.zeros(len(qdot_r))  # (4.4.53)
+        eta = float(((V_r - self._v_d) / (self._v_e - self._v_d)).max())  # (4.4.51)
+        omega1 = min(max(eta, 0.0), 1.0)  # (4.4.50)
+        omega2 = 0.0
+        if res is not None:
+            omega2 = min(max(float((1.0 - mu / self._mu_th).max()), 0.0), 1.0)  # (4.4.56)-(4.4.57), corrected
+        rr = float(qdot_r @ qdot_r)
+        projected = bool(qdot_p @ qdot_r < 0.0 and rr > 0.0)
+        if projected:  # (4.4.54)
+            qdot_p = qdot_p - qdot_r * (qdot_r @ qdot_p) / rr
+        qdot_a = (1.0 - omega2) * qdot_r + omega2 * qdot_p  # (4.4.55)
+        return V_r, mu, qdot_a, eta, omega1, omega2, projected
 
     def _tool_jacobian(self, q):
         import pinocchio as pin

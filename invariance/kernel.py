@@ -10,15 +10,19 @@ evaluates, in the same conventions as the numpy reference (:meth:`ControlPointSe
   Pinocchio's forwardKinematics when the kernel is built; on mismatch the kernel is refused);
 * world screws S_j = (ω_j, v_j), point positions, point Jacobians J'_j = (ω_j, v_j + ω_j × p_c)
   and their derivatives by the ad formula (A.2.10) (module docstring of :mod:`invariance.control_points`);
-* for W = M⁻¹: ∂M/∂q_k from the composite-inertia form M_ij = S_iᵀ Ic_{deeper(i, j)} S_j
-  (A.2.12) differentiated by CasADi, ∂W/∂q_k = -M⁻¹ ∂M/∂q_k M⁻¹ (A.2.14), M⁻¹ from Pinocchio's
-  computeMinverse (upper triangle, symmetrized here);
+* for W = M⁻¹: ∂M/∂q_k by the closed form of :mod:`invariance.mass_matrix` (world inertias,
+  composite inertias C_ijk, ad_{S_k} S_i), ∂W/∂q_k = -M⁻¹ ∂M/∂q_k M⁻¹ (A.2.14) with M⁻¹ from
+  Pinocchio's computeMinverse (upper triangle, symmetrized here); J ∂W Jᵀ = -(JW) ∂M (JW)ᵀ;
 * A = Φ J W Jᵀ Φᵀ (4.1.12) and ∂A/∂q_k = Φ(∂J W Jᵀ + J ∂W Jᵀ + J W ∂Jᵀ)Φᵀ (4.3.40).
 
-The function is compiled with :mod:`invariance.compiled` (C code generation + gcc, cached on disk
-by the hash of the generated source; interpreted CasADi with a logged warning if no compiler).
-The eigen-decomposition stays numeric (numpy's eigh, so the eigenvector signs are the solver's,
-as the ridge rules of the measures require).
+:class:`EigenKernel` takes numpy's eigh of A (so the eigenvector signs are the solver's, as the
+ridge rules of the measures require) and returns B = Uᵀ∂AU, ∂λ and ∂U (A.3.22)-(A.3.24).
+
+Both are compiled with :mod:`invariance.compiled` (C code generation + gcc, cached on disk by the
+hash of the generated source). Without a working compiler CompiledFunction logs a warning and
+falls back to the interpreted CasADi function, which is no faster than numpy, so
+:meth:`ControlPointSet.kernel` then returns None and the numpy reference path is used.
+Measured (Indy7, 1 point): ~6 µs (W = I), ~10 µs (W = M⁻¹, with computeMinverse) per call.
 """
 from __future__ import annotations
 

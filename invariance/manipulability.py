@@ -9,7 +9,11 @@
 * Eigenvalues are sorted λ1 ≥ ... ≥ λm (4.2.15, corrected: diag{λ1, λ2, λ3}); eigenvectors are
   the columns of U as numpy's eigh returns them (sign arbitrary).
 
-Everything is batched over the P control points of a :class:`ControlPointSet`.
+Everything is batched over the P control points of a :class:`ControlPointSet`. Two paths give
+the same state (to rounding, tests/invariance/test_kernel.py): the numpy reference (Pinocchio
+Jacobians + broadcast numpy, used when ``kin``/``mass`` are given or ``cps.compiled`` is False),
+and by default one compiled call of :class:`invariance.kernel.ManipulabilityKernel`
+(q, M⁻¹ -> J, ∂J, ∂M⁻¹, A, ∂A), numpy's eigh, one call of :class:`invariance.kernel.EigenKernel`.
 """
 from __future__ import annotations
 
@@ -130,7 +134,7 @@ def manipulability(
     kin: PointKinematics | None = None,
     mass: MassMatrixData | None = None,
 ) -> ManipulabilityState:
-    """Manipulability state of all control points at q (one Pinocchio pass, batched numpy)."""
+    """Manipulability state of all control points at q (compiled kernels, or the numpy reference)."""
     if weight not in ("kinematic", "dynamic"):
         raise ValueError(f"weight must be 'kinematic' (W = I) or 'dynamic' (W = M⁻¹), got {weight!r}")
     Phi = selection_matrix(selection)
@@ -168,9 +172,13 @@ def _compiled_state(cps: ControlPointSet, kern, q: np.ndarray, weight: str, Phi:
     kin = PointKinematics(q=q.copy(), positions=o["positions"], jacobians=o["jacobians"], djacobians=o["djacobians"])
     W, dW = (o["W"], o["dW"]) if weight == "dynamic" else (cps.eye, None)
     A, dA = o["A"], o["dA"]
-    lam, U = np.linalg.eigh(A)
-    lam, U = lam[:, ::-1], U[:, :, ::-1]
-    B, dlam, dU, deg = cps.eigen_kernel(Phi.shape[0]).evaluate(lam, U, dA)
+    ek = cps.eigen_kernel(Phi.shape[0])
+    if ek.compiled.mode == "compiled":
+        lam, U = np.linalg.eigh(A)
+        lam, U = lam[:, ::-1], U[:, :, ::-1]
+        B, dlam, dU, deg = ek.evaluate(lam, U, dA)
+    else:
+        lam, U, B, dlam, dU, deg = eigen_decomposition(A, dA)
     return ManipulabilityState(
         kin=kin, selection=Phi, weight=weight, Js=o["Js"], dJs=o["dJs"], W=W, dW=dW, A=A, dA=dA,
         lam=lam, U=U, B=B, dlam=dlam, dU=dU, degenerate=deg, compiled=True,

@@ -85,3 +85,25 @@ def test_compiled_measures_keep_the_rules(indy7, weight):
             ta, tb = repulsive_direction(a, xa), repulsive_direction(b, xb)
             assert (ta.status == tb.status).all()
             assert _rel(ta.u, tb.u) < 1e-12 and _rel(ta.du, tb.du) < 1e-10
+
+
+@pytest.mark.parametrize("potential", [None, "psd_distance", "modified_reflected_mass"])
+@pytest.mark.parametrize("weight", ["kinematic", "dynamic"])
+def test_compiled_hierarchical_step_equals_numpy(indy7, potential, weight):
+    from invariance.hierarchical import HierarchicalController, HierarchicalParams
+
+    params = HierarchicalParams(potential=potential, weight=weight, v_danger=1.0, v_emergency=4.0,
+                                velocity_limits=[2.0] * indy7.nv)
+    fast = HierarchicalController(indy7, points_for(indy7), params)
+    ref = HierarchicalController(indy7, points_for(indy7), params)
+    ref.cps.compiled = False
+    rng = np.random.default_rng(4)
+    for i in range(6):
+        q = rng.uniform(-np.pi, np.pi, indy7.nv)
+        objs = {"a": 0.5 * rng.normal(size=3)} if i % 2 else {"a": 0.5 * rng.normal(size=3), "b": rng.normal(size=3)}
+        qa, ia = fast(0.0, q, 0 * q, objs)
+        qb, ib = ref(0.0, q, 0 * q, objs)
+        assert fast._kernel and ref._kernel is None
+        assert _rel(qa, qb) < 1e-10 and ia["projected"] == ib["projected"]
+        for key in ("V_r", "mu", "V_p", "eta", "omega1", "omega2"):
+            assert _rel(np.asarray(ia[key]), np.asarray(ib[key])) < 1e-10, key
