@@ -1,4 +1,4 @@
-"""Compiled versions of the two per-step measure computations of the hierarchical controller.
+"""Compiled versions of the per-step measure computations and of the hierarchical step arithmetic.
 
 Both are CasADi SX functions of one control point, called once per point from one MX graph and
 compiled with :mod:`invariance.compiled` (C code + gcc, disk cache keyed by the source hash).
@@ -13,8 +13,12 @@ They reproduce the numpy reference formulas and status rules exactly (same toler
   corrected denominator), θ/sin θ -> 1 at θ = 0; ridge rule sign(0) := +1 (NONSMOOTH), UNDEFINED
   (gradient 0) for λ1 <= VALUE_FLOOR, λ1 = λ2 or an undefined target.
 
-Kernels are shared per shape (P, n, m) in this process; they are used only when really compiled
-(the interpreted CasADi fallback would be slower than numpy, so then numpy is used).
+* :class:`StepKernel` -- the combination of section 4.4.2 in :mod:`invariance.hierarchical`
+  (its own docstring lists the equations).
+
+The measure kernels are shared per shape (P, n, m) in this process (their buffers too: not for
+concurrent threads); all are used only when really compiled (the interpreted CasADi fallback
+would be slower than numpy, so then the numpy code runs).
 """
 from __future__ import annotations
 
