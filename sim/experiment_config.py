@@ -136,6 +136,14 @@ class ControllerSpec(_Strict):
     invariance: dict = Field(default_factory=dict)  # type invariance: constraints, controller, nominal
     color: Optional[str] = None
 
+    @model_validator(mode="after")
+    def _known_potential(self):
+        from invariance.potentials import POTENTIALS
+
+        if self.potential is not None and self.potential not in POTENTIALS:
+            raise ValueError(f"unknown potential {self.potential!r}; known: {sorted(POTENTIALS)}")
+        return self
+
 
 class ExperimentSpec(_Strict):
     name: str
