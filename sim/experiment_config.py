@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from modules.errors import InvarianceError
 from modules.yaml_lines import LocatedYaml, format_loc
@@ -136,13 +136,14 @@ class ControllerSpec(_Strict):
     invariance: dict = Field(default_factory=dict)  # type invariance: constraints, controller, nominal
     color: Optional[str] = None
 
-    @model_validator(mode="after")
-    def _known_potential(self):
+    @field_validator("potential")
+    @classmethod
+    def _known_potential(cls, name):
         from invariance.potentials import POTENTIALS
 
-        if self.potential is not None and self.potential not in POTENTIALS:
-            raise ValueError(f"unknown potential {self.potential!r}; known: {sorted(POTENTIALS)}")
-        return self
+        if name is not None and name not in POTENTIALS:
+            raise ValueError(f"unknown potential; known: {sorted(POTENTIALS)}")
+        return name
 
 
 class ExperimentSpec(_Strict):

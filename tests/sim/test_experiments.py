@@ -104,7 +104,7 @@ def test_invalid_experiment_names_the_key_and_line(tmp_path):
         load_experiment(bad)
     with pytest.raises(ExperimentConfigError, match=r"controllers\[1\].*'k_p'"):
         load_experiment(EXP / "indy7_singular_approach.yaml", ["controllers.1.k_p=-2"])
-    with pytest.raises(ExperimentConfigError, match=r"controllers\[0\].*unknown potential 'bogus'"):
+    with pytest.raises(ExperimentConfigError, match=r"controllers\[0\].*'potential'.*unknown potential.*'bogus'"):
         load_experiment(EXP / "indy7_singular_approach.yaml", ["controllers.0.potential=bogus"])
     with pytest.raises(ExperimentConfigError, match="not an index"):
         load_experiment(EXP / "indy7_singular_approach.yaml", ["controllers.7.k_p=2"])
