@@ -40,13 +40,40 @@ def find_compiler() -> str | None:
     return None
 
 
+def _build_library(fs, names, cc: str | None):
+    """Generate C for the functions (one dense vector in, one out, C symbols ``names``), compile
+    into the cache (named by the SHA-256 of the source and flags) unless there; (path, key)."""
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC or install gcc)")
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{names[0]}.c", {"with_header": False, "casadi_int": "long long int"})
+        for f, cname in zip(fs, names):
+            z = ca.MX.sym("z", f.nnz_in(0))
+            cg.add(ca.Function(cname, [z], [f(z)]))  # fixed C symbols: the hash sees the graphs only
+        src_path = cg.generate(tmp + os.sep)
+        src = Path(src_path).read_text()
+        key = hashlib.sha256((src + " ".join(CFLAGS)).encode()).hexdigest()[:24]
+        so = cache_dir() / f"inv_{key}.so"
+        if not so.exists():
+            tmp_so = Path(tmp) / so.name
+            res = subprocess.run([cc, *CFLAGS, src_path, "-o", str(tmp_so), "-lm"], capture_output=True, text=True)
+            if res.returncode != 0:
+                raise RuntimeError(f"{cc} failed: {res.stderr[:500]}")
+            shutil.move(str(tmp_so), so)  # atomic enough on one file system; last writer wins
+            log.info("invariance: compiled %s (%s)", so, ", ".join(f"{f.nnz_in(0)} -> {f.nnz_out(0)}" for f in fs))
+    return so, key
+
+
 class CompiledFunction:
     """z (dense vector) -> out (dense vector) through a compiled CasADi function, or interpreted.
 
     ``mode`` is ``"compiled"`` or ``"interpreted"``; ``path`` the shared object (compiled).
+    ``input_buffer`` (optional): a contiguous float64 array whose first ``n_in`` entries are used
+    as the input (so two functions can read one packed buffer without copies).
     """
 
-    def __init__(self, f: ca.Function, compile: bool = True, compiler: str | None = None):
+    def __init__(self, f: ca.Function, compile: bool = True, compiler: str | None = None,
+                 input_buffer: np.ndarray | None = None):
         if f.n_in() != 1 or f.n_out() != 1:
             raise ValueError("CompiledFunction needs one input and one output")
         self.f = f
@@ -56,6 +83,12 @@ class CompiledFunction:
                 f.sparsity_out(0).nnz() != f.size1_out(0) * f.size2_out(0):
             raise ValueError("CompiledFunction needs dense input and output")
         self._out = np.zeros(self.n_out)
+        if input_buffer is not None:
+            if input_buffer.dtype != np.float64 or not input_buffer.flags.c_contiguous or input_buffer.size < self.n_in:
+                raise ValueError("input_buffer must be a contiguous float64 array with at least n_in entries")
+            self._in = input_buffer.reshape(-1)[:self.n_in]
+        else:
+            self._in = np.zeros(self.n_in)
         self.mode, self.path, self.key = "interpreted", None, None
         if compile:
             try:
@@ -66,28 +99,31 @@ class CompiledFunction:
                 self.mode = "interpreted"
 
     def _compile(self, cc: str | None):
-        if cc is None:
-            raise RuntimeError("no C compiler found (set CC or install gcc)")
-        with tempfile.TemporaryDirectory() as tmp:
-            cname = "inv_fn"
-            z = ca.MX.sym("z", self.n_in)
-            src_fun = ca.Function(cname, [z], [self.f(z)])  # fixed C symbol: the hash sees the graph only
-            cg = ca.CodeGenerator(f"{cname}.c", {"with_header": False, "casadi_int": "long long int"})
-            cg.add(src_fun)
-            src_path = cg.generate(tmp + os.sep)
-            src = Path(src_path).read_text()
-            key = hashlib.sha256((src + " ".join(CFLAGS)).encode()).hexdigest()[:24]
-            so = cache_dir() / f"inv_{key}.so"
-            if not so.exists():
-                tmp_so = Path(tmp) / so.name
-                res = subprocess.run([cc, *CFLAGS, src_path, "-o", str(tmp_so), "-lm"],
-                                     capture_output=True, text=True)
-                if res.returncode != 0:
-                    raise RuntimeError(f"{cc} failed: {res.stderr[:500]}")
-                shutil.move(str(tmp_so), so)  # atomic enough on one file system; last writer wins
-                log.info("invariance: compiled %s (%d inputs, %d outputs)", so, self.n_in, self.n_out)
-        self._bind(so, cname)
+        so, key = _build_library([self.f], ["inv_fn"], cc)
+        self._bind(so, "inv_fn")
         self.mode, self.path, self.key = "compiled", so, key
+
+    @classmethod
+    def group(cls, fs, compile: bool = True, compiler: str | None = None, shared_input: bool = True):
+        """Several functions compiled into one shared object (one cache entry, one gcc run);
+        with ``shared_input`` all read the input buffer of the first (the largest input)."""
+        fs = list(fs)
+        first = cls(fs[0], compile=False)
+        rest = [cls(f, compile=False, input_buffer=first._in if shared_input else None) for f in fs[1:]]
+        out = [first] + rest
+        if compile:
+            try:
+                names = [f"inv_fn{i}" for i in range(len(fs))]
+                so, key = _build_library(fs, names, compiler or find_compiler())
+                for cf, name in zip(out, names):
+                    cf._bind(so, name)
+                    cf.mode, cf.path, cf.key = "compiled", so, key
+            except Exception as exc:  # noqa: BLE001 - any failure falls back, with the reason logged
+                log.warning("invariance: compiled evaluation unavailable (%s); using the interpreted "
+                            "CasADi function (slower)", exc)
+                for cf in out:
+                    cf.mode = "interpreted"
+        return out
 
     def _bind(self, so: Path, cname: str):
         lib = ctypes.CDLL(str(so))
@@ -103,7 +139,6 @@ class CompiledFunction:
         dp = ctypes.POINTER(ctypes.c_double)
         self._fn.argtypes = [ctypes.POINTER(dp), ctypes.POINTER(dp), ctypes.POINTER(ll), dp, ctypes.c_int]
         self._fn.restype = ctypes.c_int
-        self._in = np.zeros(self.n_in)
         self._iw = np.zeros(sz_iw, dtype=np.int64)
         self._w = np.zeros(sz_w)
         self._arg = (dp * sz_arg)()
@@ -116,9 +151,6 @@ class CompiledFunction:
     @property
     def input_buffer(self) -> np.ndarray:
         """Write the input here and call :meth:`call_buffer` to skip one copy."""
-        if self.mode != "compiled":
-            if not hasattr(self, "_in"):
-                self._in = np.zeros(self.n_in)
         return self._in
 
     def call_buffer(self) -> np.ndarray:

@@ -19,16 +19,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import logging
+
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from .compiled import CompiledFunction
 from .constraints import CartesianConstraint, Constraint, JointConstraint
 from .control_points import ControlPoint, ControlPointSet
 from .major_axis import inverse_mass_rate, major_axis_rates
-from .point_motion import PointMotion
+from .point_motion import PointMotion, PointMotionState
 from .preparatory import PreparatoryConstraint
 
+log = logging.getLogger(__name__)
 KIND_CODES = {"cartesian": 0, "preparatory": 1, "joint": 2}
 
 
@@ -159,8 +163,8 @@ class ConstraintSet:
         for ev in getattr(self, "_evaluators", []):
             ev.refresh_params()
 
-    def build(self, compile: bool = True) -> "ConstraintEvaluator":
-        ev = ConstraintEvaluator(self, compile=compile)
+    def build(self, compile: bool = True, kernel: bool = True) -> "ConstraintEvaluator":
+        ev = ConstraintEvaluator(self, compile=compile, kernel=kernel)
         self._evaluators = getattr(self, "_evaluators", []) + [ev]
         return ev
 
@@ -174,38 +178,108 @@ def _replace(p, names, values):
     return p
 
 
-class ConstraintEvaluator:
-    """Compiled evaluation of a :class:`ConstraintSet` (see module docstring)."""
+try:  # numpy's eigh gufunc without the Python wrapper (~4 µs less per call); same LAPACK routine
+    from numpy.linalg import _umath_linalg as _ul
 
-    def __init__(self, cset: ConstraintSet, compile: bool = True):
+    _EIGH = _ul.eigh_lo
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _EIGH = None
+
+
+def _eigh_into(A, lam, U) -> None:
+    """lam, U = numpy.linalg.eigh(A) (ascending, lower triangle), written into the given arrays.
+    Non-finite input or a failed decomposition goes through numpy.linalg.eigh (its errors)."""
+    if _EIGH is not None and np.isfinite(A).all():
+        _EIGH(A, signature="d->dd", out=(lam, U))
+        if np.isfinite(lam).all():
+            return
+    lam[...], U[...] = np.linalg.eigh(A)
+
+
+class _LazyMotion:
+    """The :class:`PointMotionState` of one evaluation, built from the kernel output on first use."""
+
+    __slots__ = ("_out", "_layout", "_state")
+
+    def __init__(self, out, layout):
+        self._out, self._layout, self._state = out, layout, None
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if self._state is None:
+            o = self._out
+            p, v, Jv, Jdv, Jdq, R = (o[a:b].reshape(shape) for a, b, shape in self._layout)
+            self._state = PointMotionState(positions=p, velocities=v, Jv=Jv, Jdot_v=Jdv, Jdot_dq=Jdq, rotations=R)
+        return getattr(self._state, name)
+
+
+class ConstraintEvaluator:
+    """Compiled evaluation of a :class:`ConstraintSet` (see module docstring).
+
+    By default the point motion, the manipulability matrices and the eigen-rates are compiled
+    too (:class:`~invariance.constraint_kernel.ConstraintKernel`: one call for the A of the
+    preparatory points, numpy's eigh, one call for all rows); ``path`` says which evaluation is
+    used: ``"kernel"`` or, if the symbolic kinematics cannot be built for the model, ``"pairs"``
+    (Pinocchio + numpy point motion packed into the mapped pair functions).
+    """
+
+    def __init__(self, cset: ConstraintSet, compile: bool = True, kernel: bool = True):
         self.cset = cset
         n = cset.n
         self.n = n
         self.motion = PointMotion(cset.model, cset.points)
-        zs = ca.MX.sym("z", sum(len(e.points) * e.constraint.input_size(n) for e in cset.entries))
-        outs, off, self._layout = [], 0, []
+        off, self._layout = 0, []
         rows, kinds = [], []
         for e in cset.entries:
             c = e.constraint
             d, N = c.input_size(n), len(e.points)
-            f = c.pair_function(n)
-            fN = f.map(N) if N > 1 else f
-            outs.append(ca.reshape(fN(ca.reshape(zs[off:off + d * N], d, N)), -1, 1))
             self._layout.append((e, off, d, N))
             off += d * N
             for k in range(N):
                 for r in range(c.n_out):
                     rows.append(RowInfo(c.name, c.kind, int(e.points[k]), int(e.objects[k]), r))
                     kinds.append(KIND_CODES[c.kind])
-        F = ca.Function("constraint_step", [zs], [ca.densify(ca.vertcat(*outs))])
-        self.function = F
-        self.compiled = CompiledFunction(F, compile=compile)
         self.rows = tuple(rows)
         self.kind = np.array(kinds, dtype=int)
         self.m = len(rows)
+        self.partner = self._partners()
+        self._kernel = None
+        if kernel:
+            from .constraint_kernel import ConstraintKernel
+
+            try:
+                self._kernel = ConstraintKernel(cset, self._layout, self.m, compile=compile)
+            except ValueError as exc:  # e.g. a joint type the symbolic kinematics do not describe
+                log.warning("invariance: no constraint kernel for %s (%s); using Pinocchio + numpy point "
+                            "motion", cset.model.name, exc)
+        if self._kernel is not None:
+            self.path = "kernel"
+            self.compiled = self._kernel.compiled
+            self.function = self._kernel.function
+            K = self._kernel.K
+            self._default_objects = Objects(np.zeros((K, 3)) + 1e6)
+            self._mn = self.m * (n + 2)
+            if self._kernel.dynamic:
+                self._mdata = cset.model.createData()
+        else:
+            self.path = "pairs"
+            self._build_pairs(compile)
+        self.refresh_params()
+
+    def _build_pairs(self, compile: bool) -> None:
+        cset, n = self.cset, self.n
+        zs = ca.MX.sym("z", sum(d * N for (_, _, d, N) in self._layout))
+        outs = []
+        for (e, off, d, N) in self._layout:
+            f = e.constraint.pair_function(n)
+            fN = f.map(N) if N > 1 else f
+            outs.append(ca.reshape(fN(ca.reshape(zs[off:off + d * N], d, N)), -1, 1))
+        F = ca.Function("constraint_step", [zs], [ca.densify(ca.vertcat(*outs))])
+        self.function = F
+        self.compiled = CompiledFunction(F, compile=compile)
         buf = self.compiled.input_buffer
         self._views = [buf[o:o + d * N].reshape(N, d) for (_, o, d, N) in self._layout]
-        self.partner = self._partners()
         # points that need a manipulability state, per weight
         self._prep_points = {}
         for e in cset.entries:
@@ -219,7 +293,6 @@ class ConstraintEvaluator:
             self._manip[w] = (pts, slot)
         if "dynamic" in self._manip:
             self._mdata = cset.model.createData()
-        self.refresh_params()
 
     def _partners(self) -> np.ndarray:
         index = {(r.constraint, r.point, r.object): i for i, r in enumerate(self.rows) if r.kind == "cartesian"}
@@ -232,6 +305,10 @@ class ConstraintEvaluator:
 
     def refresh_params(self) -> None:
         """Copy the parameter values of the set into the input buffer."""
+        if self._kernel is not None:
+            for (e, *_), V in zip(self._layout, self._kernel.params):
+                V[...] = e.params
+            return
         for (e, _, d, N), V in zip(self._layout, self._views):
             c = e.constraint
             if isinstance(c, JointConstraint):
@@ -244,6 +321,40 @@ class ConstraintEvaluator:
 
     def evaluate(self, q, dq, objects: Objects | None = None, input: str = "acceleration") -> ConstraintValues:
         """y, A, b of all rows at (q, q̇) for U = q̈ (5.1.10) or U = τ (5.1.9)."""
+        if input != "acceleration" and input != "torque":
+            raise ValueError(f"input must be 'acceleration' or 'torque', got {input!r}")
+        if self._kernel is None:
+            return self._evaluate_pairs(q, dq, objects, input)
+        k, n, m = self._kernel, self.n, self.m
+        k.q[:] = q
+        k.dq[:] = dq
+        if k.dynamic:
+            model, data = self.cset.model, self._mdata
+            q = np.asarray(q, float)
+            k.Minv[...] = pin.computeMinverse(model, data, q)
+            k.C[...] = pin.computeCoriolisMatrix(model, data, q, np.asarray(dq, float))
+        ob = self._default_objects if objects is None else objects
+        K = k.K
+        if len(ob.positions) < K:
+            raise IndexError(f"{len(ob.positions)} objects given, the constraint set has {K}")
+        k.xo[...] = ob.positions[:K]
+        k.vo[...] = ob.velocities[:K]
+        k.ao[...] = ob.accelerations[:K]
+        if k.S:
+            _eigh_into(k.manipulability(), k.lam, k.U)
+        out = k.compiled.call_buffer().copy()
+        mn = self._mn
+        R = out[:mn].reshape(m, n + 2)
+        y, A, b = R[:, 0], R[:, 1:n + 1], R[:, n + 1]
+        if input == "torque":
+            Minv, nle = self.motion.dynamics(np.asarray(q, float), np.asarray(dq, float))
+            A = A @ Minv
+            b = b + A @ nle
+        return ConstraintValues(y=y, A=A, b=b, kind=self.kind, partner=self.partner, rows=self.rows,
+                                prep_repeated=out[mn:mn + m] != 0.0, input=input,
+                                motion=_LazyMotion(out, k.out_motion))
+
+    def _evaluate_pairs(self, q, dq, objects, input) -> ConstraintValues:
         q = np.asarray(q, float)
         dq = np.asarray(dq, float)
         n = self.n

@@ -83,6 +83,8 @@ class InvarianceController:
         hi = np.inf if self.s.accel_upper is None else self.s.accel_upper
         self.lb = np.broadcast_to(np.asarray(lo, float), (n,)).copy()
         self.ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy()
+        self._lb_tol, self._ub_tol = self.lb - 1e-12, self.ub + 1e-12
+        self._masks = None
         solver = self.s.solver
         self._osqp = OsqpCorrection(n, evaluator.m, self.lb, self.ub)
         if solver in ("osqp", "analytic"):
@@ -106,7 +108,7 @@ class InvarianceController:
     def _correct(self, u_nom, A, b, flags) -> QPResult:
         if self.s.solver == "analytic":
             r = analytic_correction(u_nom, A, b)
-            if r.ok and np.all(r.u >= self.lb - 1e-12) and np.all(r.u <= self.ub + 1e-12):
+            if r.ok and ((r.u >= self._lb_tol) & (r.u <= self._ub_tol)).all():
                 return r
             flags.append("analytic_" + (r.status.split(":")[-1] if not r.ok else "violates_bounds"))
         r = self._qp.solve(u_nom, A, b)
@@ -134,60 +136,84 @@ class InvarianceController:
                                np.zeros(0, int), -1, 0.0, 0.0, time.perf_counter() - t0, np.zeros(0), u)
         t1 = time.perf_counter()
         u_nom = np.asarray(self.nominal(q, dq, t), float)
-        if u_nom.shape != (self.n,) or not np.all(np.isfinite(u_nom)):
+        if u_nom.shape != (self.n,) or not np.isfinite(u_nom).all():
             flags.append("nominal_nonfinite")
             u_nom = self._brake(dq)
         u, mode, solver, status, active, prow, tsol = self._decide(vals, u_nom, dq, flags)
-        if u is None or not np.all(np.isfinite(u)):
+        if u is None or not np.isfinite(u).all():
             flags.append("fallback_brake")
             u, mode = self._brake(dq), "fallback"
         t2 = time.perf_counter()
         return u, StepInfo(mode, solver, status, tuple(flags), active, prow, tsol, t1 - t0, t2 - t0, vals.y, u_nom)
 
+    def _row_masks(self, kind, partner):
+        """Masks of the row kinds and partner indices, cached for the evaluator's (fixed) arrays."""
+        key = (id(kind), id(partner))
+        c = self._masks
+        if c is None or c[0] != key or c[1] is not kind or c[2] is not partner:
+            is_prep = kind == PREP
+            has_prep = bool(is_prep.any())
+            c = (key, kind, partner, is_prep, ~is_prep, kind == CART, has_prep,
+                 np.maximum(partner, 0), partner >= 0, partner < 0)
+            self._masks = c
+        return c[3:]
+
     def _decide(self, vals: ConstraintValues, u_nom, dq, flags):
         y, A, b, kind = vals.y, vals.A, vals.b, vals.kind
-        finite = np.isfinite(y) & np.all(np.isfinite(A), axis=1) & np.isfinite(b)
-        if not finite.all():
-            flags.append("nonfinite_rows")
-        use = finite.copy()
-        if not self.s.use_preparatory:
-            use &= kind != PREP
+        is_prep, not_prep, is_cart, has_prep, p_idx, p_has, p_none = self._row_masks(kind, vals.partner)
         ydot = A @ u_nom - b
-        active = use & (y >= 0) & (ydot >= 0)
-        prep = use & (kind == PREP)
-        partner = vals.partner
-        considered = prep & ((partner < 0) | active[np.maximum(partner, 0)] & (partner >= 0))
-        active &= (kind != PREP) | considered
-        # --- dangerous initial state (5.3.29)
-        viol = considered & (y > self.s.prep_violation_tol)
-        if viol.any():
-            i = int(np.flatnonzero(viol)[np.argmax(y[viol])])
-            if np.any(vals.prep_repeated[i:i + 1]):
-                flags.append("lambda1_repeated")
-            r = self._socp(A[i], A, b, active & (kind == CART), flags)
-            if r.status.startswith("degenerate"):
-                flags.append(r.status.replace(":", "_"))
-            if r.u is not None and np.all(np.isfinite(r.u)):
-                return r.u, "dangerous_initial", r.solver, r.status, np.flatnonzero(active), i, r.solve_time
-            flags.append(f"socp_{r.status}")
+        # a finite ẏ means a finite row of A and a finite b (inf·x and nan propagate); only
+        # otherwise (or on overflow) the rows are checked one by one
+        if np.isfinite(ydot).all() and np.isfinite(y).all():
+            use = None
+        else:
+            use = np.isfinite(y) & np.all(np.isfinite(A), axis=1) & np.isfinite(b)
+            if not use.all():
+                flags.append("nonfinite_rows")
+        if not self.s.use_preparatory and has_prep:
+            use = not_prep if use is None else use & not_prep
+        active = (y >= 0) & (ydot >= 0)
+        if use is not None:
+            active &= use
+        # --- preparatory rows: considered while their repulsive row is active (section 5.3.3)
+        if has_prep and self.s.use_preparatory:
+            prep = is_prep if use is None else use & is_prep
+            considered = prep & (p_none | active[p_idx] & p_has)
+            active &= not_prep | considered
+            # --- dangerous initial state (5.3.29)
+            viol = considered & (y > self.s.prep_violation_tol)
+            if viol.any():
+                i = int(np.flatnonzero(viol)[np.argmax(y[viol])])
+                if vals.prep_repeated[i:i + 1].any():
+                    flags.append("lambda1_repeated")
+                r = self._socp(A[i], A, b, active & is_cart, flags)
+                if r.status.startswith("degenerate"):
+                    flags.append(r.status.replace(":", "_"))
+                if r.u is not None and np.isfinite(r.u).all():
+                    return r.u, "dangerous_initial", r.solver, r.status, np.flatnonzero(active), i, r.solve_time
+                flags.append(f"socp_{r.status}")
         idx = np.flatnonzero(active)
         if idx.size == 0:
             u = self._clip(u_nom)
-            if np.any(u != u_nom):
+            if (u != u_nom).any():
                 flags.append("nominal_clipped")
             return u, "nominal", "none", OK, idx, -1, 0.0
         AI, bI = A[idx], b[idx]
         if self.s.restoring_gain > 0:  # ẏ = A U - b ≤ -α y  ⇔  A U ≤ b - α y
             bI = bI - self.s.restoring_gain * np.maximum(y[idx], 0.0)
-        nz = np.linalg.norm(AI, axis=1) > self.s.zero_row_tol * (1.0 + np.abs(bI))
-        if not nz.all():
+        nz = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))  # ‖A_i‖ (as np.linalg.norm)
+        if nz.all():
+            k = nz.size
+        else:
             flags.append("zero_rows")
-        if nz.sum() == 0:
-            u = self._clip(u_nom)
-            return u, "corrective", "none", "uncontrollable", idx, -1, 0.0
-        if nz.sum() > self.n:
+            k = int(nz.sum())
+            if k == 0:
+                u = self._clip(u_nom)
+                return u, "corrective", "none", "uncontrollable", idx, -1, 0.0
+            AI, bI = AI[nz], bI[nz]
+        if k > self.n:
             flags.append("more_active_than_dof")
-        r = self._correct(u_nom, AI[nz], bI[nz], flags)
+        r = self._correct(u_nom, AI, bI, flags)
         return r.u, "corrective", r.solver, r.status, idx, -1, r.solve_time
 
     def _socp(self, a, A, b, rep_active, flags) -> QPResult:

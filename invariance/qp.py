@@ -54,6 +54,30 @@ def _bounds(n, lb, ub):
     return lb, ub
 
 
+try:  # numpy's gufuncs without the Python wrappers (the same LAPACK calls, ~5 µs less each)
+    from numpy.linalg import _umath_linalg as _ul
+
+    _SVALS, _SOLVE1 = _ul.svd, _ul.solve1
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _SVALS = _SOLVE1 = None
+
+
+def _singular_values(G):
+    if _SVALS is not None:
+        s = _SVALS(G, signature="d->d")
+        if np.isfinite(s).all():
+            return s
+    return np.linalg.svd(G, compute_uv=False)
+
+
+def _solve(G, r):
+    if _SOLVE1 is not None:
+        x = _SOLVE1(G, r, signature="dd->d")
+        if np.isfinite(x).all():
+            return x
+    return np.linalg.solve(G, r)
+
+
 def analytic_correction(u_nom, A, b, rcond: float = 1e-10) -> QPResult:
     """(5.2.16); status ``not_applicable:*`` when A_I is empty, has more rows than columns or is
     rank deficient (then A_I A_Iᵀ is singular)."""
@@ -63,11 +87,18 @@ def analytic_correction(u_nom, A, b, rcond: float = 1e-10) -> QPResult:
         return QPResult(np.array(u_nom, float), OK, "analytic", time.perf_counter() - t0)
     if m > n:
         return QPResult(None, "not_applicable:more_rows_than_joints", "analytic", time.perf_counter() - t0)
+    if m == 1:  # G = a aᵀ is a scalar: its singular value is |G|, the solve a division
+        a = A[0]
+        g = float(a @ a)
+        if abs(g) <= rcond * max(abs(g), 1e-300):
+            return QPResult(None, "not_applicable:rank_deficient", "analytic", time.perf_counter() - t0)
+        u = u_nom + a * ((b[0] - a @ u_nom) / g)
+        return QPResult(u, OK, "analytic", time.perf_counter() - t0)
     G = A @ A.T
-    s = np.linalg.svd(G, compute_uv=False)
+    s = _singular_values(G)
     if s[-1] <= rcond * max(s[0], 1e-300):
         return QPResult(None, "not_applicable:rank_deficient", "analytic", time.perf_counter() - t0)
-    u = u_nom + A.T @ np.linalg.solve(G, b - A @ u_nom)
+    u = u_nom + A.T @ _solve(G, b - A @ u_nom)
     return QPResult(u, OK, "analytic", time.perf_counter() - t0)
 
 
@@ -103,29 +134,50 @@ class OsqpCorrection:
                           verbose=False, eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=polish,
                           warm_starting=True)
         self._Ax[:, :m] = 0.0
+        self._inf = float(self.solver.constant("OSQP_INFTY"))
+        self._u = np.minimum(self._u, self._inf)
+        self._m_prev = m  # rows 0..m_prev-1 may hold coefficients of the last call
+        raw = getattr(self.solver, "_solver", None)
+        self._raw = raw if all(hasattr(raw, k) for k in ("update_data_vec", "update_data_mat", "solve")) else None
 
     def solve(self, u_nom, A, b) -> QPResult:
         t0 = time.perf_counter()
         m = A.shape[0]
         if m > self.m_max:
             return QPResult(None, f"error:too_many_rows({m}>{self.m_max})", self.name, time.perf_counter() - t0)
-        self._Ax[:, :self.m_max] = 0.0
-        self._Ax[:, :m] = A.T
-        self._u[:self.m_max] = np.inf
-        self._u[:m] = b
+        Ax, uu, prev = self._Ax, self._u, self._m_prev
+        if prev > m:  # rows used last time and not now: back to 0 coefficients, [-inf, inf]
+            Ax[:, m:prev] = 0.0
+            uu[m:prev] = self._inf
+        Ax[:, :m] = A.T
+        np.minimum(b, self._inf, out=uu[:m])  # as OSQP's update clips to OSQP_INFTY
+        self._m_prev = m
         try:
-            self.solver.update(q=-np.asarray(u_nom, float), Ax=self._Ax.ravel(), u=self._u)
-            res = self.solver.solve(raise_error=False)
+            if self._raw is not None:  # the extension calls behind OSQP.update/solve, minus the bookkeeping
+                raw = self._raw
+                raw.update_data_vec(q=-np.asarray(u_nom, float), l=None, u=uu)
+                raw.update_data_mat(P_x=None, P_i=None, A_x=Ax.ravel(), A_i=None)
+                raw.solve()
+                info = raw.info
+                sv, it = int(info.status_val), int(info.iter)
+                x = raw.solution.x
+            else:
+                self.solver.update(q=-np.asarray(u_nom, float), Ax=Ax.ravel(), u=uu)
+                res = self.solver.solve(raise_error=False)
+                sv, it, x = int(res.info.status_val), int(res.info.iter), res.x
         except Exception as exc:  # noqa: BLE001
+            self._m_prev = self.m_max
             return QPResult(None, f"error:{type(exc).__name__}", self.name, time.perf_counter() - t0)
-        sv = int(res.info.status_val)
-        st = {1: OK, 2: "solved_inaccurate", 3: "infeasible", 4: "infeasible", 7: "max_iter"}.get(sv, f"status_{sv}")
-        x = None if res.x is None or not np.all(np.isfinite(res.x)) else np.array(res.x)
+        st = _OSQP_STATUS.get(sv) or f"status_{sv}"
+        x = None if x is None or not np.isfinite(x).all() else np.array(x)
         if st == "solved_inaccurate" and x is not None:
             viol = max(np.max(A @ x - b, initial=0.0), np.max(self.lb - x, initial=0.0), np.max(x - self.ub, initial=0.0))
             if viol <= 1e-6:
                 st = OK
-        return QPResult(x, st, self.name, time.perf_counter() - t0, int(res.info.iter))
+        return QPResult(x, st, self.name, time.perf_counter() - t0, it)
+
+
+_OSQP_STATUS = {1: OK, 2: "solved_inaccurate", 3: "infeasible", 4: "infeasible", 7: "max_iter"}
 
 
 def _clarabel_solve(P, q, Aineq, bineq, cones_extra=None, tol=1e-9):
