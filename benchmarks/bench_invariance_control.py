@@ -7,6 +7,11 @@ J, J̇ and M⁻¹ measured in the same run.
 Each control point carries the danger field (5.4.31) and the preparatory constraint (5.3.23)
 against one object; the state is chosen so that the repulsive rows are active (the corrective QP
 runs every step; "dangerous" runs the SOCP (5.3.29) instead). Times are medians per step in µs.
+
+Where the time goes (1 point, after the compiled constraint kernel): evaluate ~13 µs (two C
+calls, numpy's eigh of A), OSQP update + warm-started solve ~18 µs, Clarabel with kept solvers
+and data updates ~45-50 µs (an interior-point solve of ~10 iterations), the rest is the Python
+decision logic of the controller.
 """
 from __future__ import annotations
 

@@ -34,8 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .constraint_set import KIND_CODES, ConstraintEvaluator, ConstraintValues, Objects
-from .qp import (OK, ClarabelCorrection, OsqpCorrection, QPResult, QpsolversCorrection, analytic_correction,
-                 relaxed_correction, socp_analytic, socp_clarabel)
+from .qp import (OK, ClarabelCorrection, ClarabelSocp, OsqpCorrection, QPResult, QpsolversCorrection,
+                 analytic_correction, relaxed_correction, socp_analytic)
 
 log = logging.getLogger(__name__)
 CART, PREP, JOINT = KIND_CODES["cartesian"], KIND_CODES["preparatory"], KIND_CODES["joint"]
@@ -97,6 +97,7 @@ class InvarianceController:
             raise ValueError(f"unknown solver {solver!r}: analytic, osqp, clarabel or qpsolvers:<name>")
         if self.s.socp_solver not in ("analytic", "clarabel"):
             raise ValueError(f"socp_solver must be 'analytic' or 'clarabel', got {self.s.socp_solver!r}")
+        self._socp_cl = None  # ClarabelSocp, built on first use (kept while socp_radius is unchanged)
 
     # ------------------------------------------------------------------ helpers
     def _clip(self, u):
@@ -229,8 +230,10 @@ class InvarianceController:
             return r
         G = A[rep_active] if s.socp_keep_repulsive else None
         h = b[rep_active] if s.socp_keep_repulsive else None
-        r = socp_clarabel(a, s.socp_radius, self.lb, self.ub, G, h)
+        if self._socp_cl is None or self._socp_cl.r != float(s.socp_radius):
+            self._socp_cl = ClarabelSocp(self.n, s.socp_radius, self.lb, self.ub)
+        r = self._socp_cl.solve(a, G, h)
         if not r.ok and G is not None and len(G):
             flags.append("socp_repulsive_rows_dropped")
-            r = socp_clarabel(a, s.socp_radius, self.lb, self.ub)
+            r = self._socp_cl.solve(a)
         return r

@@ -9,15 +9,17 @@
   - :class:`OsqpCorrection`: one OSQP object set up once for at most ``m_max`` rows; each step
     only ``update`` (q, Ax, l, u) and a warm-started ``solve`` (unused rows are [-inf, inf] with
     zero coefficients, so the sparsity pattern never changes).
-  - :class:`ClarabelCorrection`: Clarabel built and solved per call (interior point, no warm start).
+  - :class:`ClarabelCorrection`: Clarabel (interior point, no warm start), one solver per number
+    of rows built once and then only given new data (``DefaultSolver.update``).
   - :class:`QpsolversCorrection`: any solver through qpsolvers' ``solve_qp`` (slow: it rebuilds
     the solver; kept as the uniform front for choosing and cross-checking solvers).
   - :func:`relaxed_correction`: when the rows conflict (with each other or with the bounds), the
     closest input that minimizes the violation: min ‖U - U_nom‖² + w‖s‖², A_I U - s ≤ b_I, s ≥ 0,
     lb ≤ U ≤ ub (always feasible), by Clarabel.
 * Dangerous initial state (5.3.29)-(5.3.30): min A_p U s.t. UᵀU ≤ r² (DESIGN.md correction):
-  :func:`socp_analytic` U = -r A_pᵀ/‖A_p‖, and :func:`socp_clarabel` (second-order cone, with
-  optional acceleration bounds and linear rows G U ≤ h).
+  :func:`socp_analytic` U = -r A_pᵀ/‖A_p‖, and :func:`socp_clarabel` / :class:`ClarabelSocp`
+  (second-order cone, with optional acceleration bounds and linear rows G U ≤ h; the class keeps
+  its solvers and updates their data).
 
 Every solver returns a :class:`QPResult` with a status string and its wall time; none raises in
 the control loop (errors become statuses).
@@ -199,11 +201,8 @@ def _clarabel_solve(P, q, Aineq, bineq, cones_extra=None, tol=1e-9):
     b = np.concatenate(rhs) if rhs else np.zeros(0)
     solver = clarabel.DefaultSolver(sp.csc_matrix(np.triu(P)), np.asarray(q, float), A, b, cones, st)
     sol = solver.solve()
-    name = str(sol.status).split(".")[-1]
-    status = OK if name == "Solved" else ("solved_inaccurate" if name == "AlmostSolved" else
-                                          "infeasible" if "PrimalInfeasible" in name else name.lower())
     x = np.array(sol.x)
-    return (x if np.all(np.isfinite(x)) else None), status, int(sol.iterations)
+    return (x if np.all(np.isfinite(x)) else None), _clarabel_status(sol), int(sol.iterations)
 
 
 def _box_rows(n, lb, ub):
@@ -218,8 +217,99 @@ def _box_rows(n, lb, ub):
     return rows, rhs
 
 
+def _clarabel_status(sol) -> str:
+    name = str(sol.status).split(".")[-1]
+    return OK if name == "Solved" else ("solved_inaccurate" if name == "AlmostSolved" else
+                                        "infeasible" if "PrimalInfeasible" in name else name.lower())
+
+
+class _ClarabelFamily:
+    """Clarabel problems min ½UᵀPU + qᵀU s.t. G U ≤ h (k dense rows), lb ≤ U ≤ ub (finite
+    entries), optionally ‖U‖ ≤ r ((r, U) ∈ SOC(n + 1)), with P, the bounds and r fixed.
+
+    One solver per row count k, built on first use from CSC arrays written directly (no dense
+    to sparse conversion; the G block keeps its full pattern, zeros included, so a problem of
+    the same k only needs ``update(q=, A=, b=)``: Clarabel's data updates, no rebuild). The
+    solution is the same as a fresh build: an interior-point method does not warm start. If
+    Clarabel refuses a data update (presolve removed rows, e.g. a bound of ±1e20), it is rebuilt."""
+
+    MAX_SOLVERS = 64
+
+    def __init__(self, n: int, P_diag, lb, ub, radius: float | None = None, tol: float = 1e-9):
+        import clarabel
+
+        self._cl = clarabel
+        self.n = n
+        self.P = sp.csc_matrix((np.asarray(P_diag, float), np.arange(n), np.arange(n + 1)), shape=(n, n)) \
+            if P_diag is not None else sp.csc_matrix((n, n))
+        self.fu, self.fl = np.isfinite(ub), np.isfinite(lb)
+        self.nu, self.nl = int(self.fu.sum()), int(self.fl.sum())
+        self.radius = radius
+        self.box_rhs = np.r_[ub[self.fu], -lb[self.fl]]
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = tol
+        self.settings = st
+        self._solvers: dict[int, list] = {}
+
+    def _structure(self, k: int):
+        n, fu, fl, nu = self.n, self.fu, self.fl, self.nu
+        soc = self.radius is not None
+        nbox = nu + self.nl
+        ru = np.cumsum(fu) - 1 + k
+        rl = np.cumsum(fl) - 1 + k + nu
+        indices, values, indptr, gpos = [], [], [0], []
+        for j in range(n):
+            gpos.extend(range(len(indices), len(indices) + k))
+            indices.extend(range(k))
+            values.extend([0.0] * k)
+            if fu[j]:
+                indices.append(int(ru[j]))
+                values.append(1.0)
+            if fl[j]:
+                indices.append(int(rl[j]))
+                values.append(-1.0)
+            if soc:
+                indices.append(k + nbox + 1 + j)
+                values.append(-1.0)
+            indptr.append(len(indices))
+        rows = k + nbox + (n + 1 if soc else 0)
+        b = np.r_[np.zeros(k), self.box_rhs, [self.radius] if soc else [], np.zeros(n if soc else 0)]
+        cones = []
+        if k + nbox:
+            cones.append(self._cl.NonnegativeConeT(k + nbox))
+        if soc:
+            cones.append(self._cl.SecondOrderConeT(n + 1))
+        return (np.array(indices, dtype=np.int64), np.array(indptr, dtype=np.int64), rows,
+                np.array(values), np.array(gpos, dtype=np.int64), b, cones)
+
+    def solve(self, q, G, h):
+        """(x or None, status, iterations) for G (k, n), h (k,)."""
+        k = 0 if G is None else G.shape[0]
+        entry = self._solvers.get(k)
+        if entry is None:
+            if len(self._solvers) >= self.MAX_SOLVERS:
+                self._solvers.clear()
+            entry = [None, *self._structure(k)]
+            self._solvers[k] = entry
+        solver, indices, indptr, rows, values, gpos, b, cones = entry
+        if k:
+            values[gpos] = G.T.ravel()
+            b[:k] = h
+        q = np.asarray(q, float)
+        if solver is not None and solver.is_data_update_allowed():
+            solver.update(q=q, A=values, b=b)
+        else:
+            A = sp.csc_matrix((values.copy(), indices, indptr), shape=(rows, self.n))
+            solver = self._cl.DefaultSolver(self.P, q, A, b.copy(), cones, self.settings)
+            entry[0] = solver
+        sol = solver.solve()
+        x = np.array(sol.x)
+        return (x if np.isfinite(x).all() else None), _clarabel_status(sol), int(sol.iterations)
+
+
 class ClarabelCorrection:
-    """(5.2.15) by Clarabel, built per call."""
+    """(5.2.15) by Clarabel: one solver per number of rows, built once, then data updates."""
 
     name = "clarabel"
 
@@ -227,15 +317,16 @@ class ClarabelCorrection:
         self.n = n
         self.lb, self.ub = _bounds(n, lb, ub)
         self.tol = tol
+        self._family = None
 
     def solve(self, u_nom, A, b) -> QPResult:
         t0 = time.perf_counter()
-        rows, rhs = _box_rows(self.n, self.lb, self.ub)
-        G = np.vstack([A] + rows)
-        h = np.concatenate([b] + rhs)
         try:
-            x, st, it = _clarabel_solve(np.eye(self.n), -np.asarray(u_nom, float), G, h, tol=self.tol)
+            if self._family is None:
+                self._family = _ClarabelFamily(self.n, np.ones(self.n), self.lb, self.ub, tol=self.tol)
+            x, st, it = self._family.solve(-np.asarray(u_nom, float), np.asarray(A, float), np.asarray(b, float))
         except Exception as exc:  # noqa: BLE001
+            self._family = None
             return QPResult(None, f"error:{type(exc).__name__}", self.name, time.perf_counter() - t0)
         return QPResult(x, st, self.name, time.perf_counter() - t0, it)
 
@@ -298,25 +389,44 @@ def socp_analytic(A_p, r: float, tol: float = 1e-12) -> QPResult:
     return QPResult(-r * a / na, OK, "socp_analytic", time.perf_counter() - t0)
 
 
-def socp_clarabel(A_p, r: float, lb=None, ub=None, G=None, h=None) -> QPResult:
-    """min A_p U s.t. ‖U‖ ≤ r (5.3.29), optionally lb ≤ U ≤ ub and G U ≤ h, by Clarabel.
+class ClarabelSocp:
+    """min A_p U s.t. ‖U‖ ≤ r (5.3.29), lb ≤ U ≤ ub and optionally G U ≤ h, by Clarabel; the
+    solvers are kept per number of rows of G and updated (see :class:`_ClarabelFamily`).
 
     The cone row block is b - A U = (r, U) ∈ SOC(n + 1)."""
-    import clarabel
 
+    name = "socp_clarabel"
+
+    def __init__(self, n: int, r: float, lb=None, ub=None, tol: float = 1e-9):
+        self.n, self.r = n, float(r)
+        self.lb, self.ub = _bounds(n, lb, ub)
+        self.tol = tol
+        self._family = None
+
+    def solve(self, A_p, G=None, h=None) -> QPResult:
+        t0 = time.perf_counter()
+        a = np.asarray(A_p, float).ravel()
+        try:
+            if len(a) != self.n:
+                raise ValueError(f"A_p has {len(a)} entries, the SOCP {self.n}")
+            if self._family is None:
+                self._family = _ClarabelFamily(self.n, None, self.lb, self.ub, radius=self.r, tol=self.tol)
+            if G is not None and len(G):
+                G, h = np.atleast_2d(np.asarray(G, float)), np.atleast_1d(np.asarray(h, float))
+            else:
+                G = h = None
+            x, st, it = self._family.solve(a, G, h)
+        except Exception as exc:  # noqa: BLE001
+            self._family = None
+            return QPResult(None, f"error:{type(exc).__name__}", self.name, time.perf_counter() - t0)
+        return QPResult(x, st, self.name, time.perf_counter() - t0, it)
+
+
+def socp_clarabel(A_p, r: float, lb=None, ub=None, G=None, h=None) -> QPResult:
+    """min A_p U s.t. ‖U‖ ≤ r (5.3.29), optionally lb ≤ U ≤ ub and G U ≤ h, by Clarabel (built
+    for this call; the controller keeps a :class:`ClarabelSocp`)."""
     t0 = time.perf_counter()
     a = np.asarray(A_p, float).ravel()
-    n = len(a)
-    lb, ub = _bounds(n, lb, ub)
-    rows, rhs = _box_rows(n, lb, ub)
-    if G is not None and len(G):
-        rows.insert(0, np.atleast_2d(G))
-        rhs.insert(0, np.atleast_1d(h))
-    Ain = np.vstack(rows) if rows else None
-    bin_ = np.concatenate(rhs) if rhs else None
-    soc = (np.vstack([np.zeros((1, n)), -np.eye(n)]), np.r_[r, np.zeros(n)], clarabel.SecondOrderConeT(n + 1))
-    try:
-        x, st, it = _clarabel_solve(np.zeros((n, n)), a, Ain, bin_, [soc])
-    except Exception as exc:  # noqa: BLE001
-        return QPResult(None, f"error:{type(exc).__name__}", "socp_clarabel", time.perf_counter() - t0)
-    return QPResult(x, st, "socp_clarabel", time.perf_counter() - t0, it)
+    res = ClarabelSocp(len(a), r, lb, ub).solve(a, G, h)
+    res.solve_time = time.perf_counter() - t0
+    return res
