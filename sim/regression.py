@@ -22,7 +22,7 @@ from modules.catalog import CONFIG_DIR
 BASELINE = CONFIG_DIR / "regression" / "baseline.json"
 METRICS = ("min_distance", "time_in_emergency", "max_V_r_max", "joint_path_length")
 DEFAULT_EXPERIMENTS = ("indy7_singular_approach", "planar2_singular", "planar2_nonsingular",
-                       "modman6_regular_approach")
+                       "modman6_regular_approach", "indy7_invariance_dangerous")
 
 
 def collect(experiments, out: Path, overrides: list[str], progress: Callable[[str], None] | None = None) -> dict:
