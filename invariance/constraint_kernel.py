@@ -32,7 +32,7 @@ import numpy as np
 
 from .compiled import CompiledFunction
 from .constraints import JointConstraint
-from .kernel import symbolic_kinematics
+from .kernel import check_symbolic_fk, symbolic_kinematics
 from .measure import EIG_GAP_RTOL
 from .preparatory import PreparatoryConstraint
 
@@ -42,25 +42,11 @@ def _robot_function(model) -> ca.Function:
     n = model.nv
     q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
     Rs, ps, w_cols, v_cols = symbolic_kinematics(model, q)
-    _check_fk(model, Rs, ps, q)
+    check_symbolic_fk(model, Rs, ps, q)
     frames = ca.vertcat(*[ca.vertcat(ca.vec(R), p) for R, p in zip(Rs, ps)])
     w, v = ca.vertcat(*w_cols), ca.vertcat(*v_cols)
     wd, vd = ca.jtimes(w, q, dq), ca.jtimes(v, q, dq)
     return ca.Function("robot_motion", [q, dq], [ca.densify(o) for o in (frames, w, v, wd, vd)])
-
-
-def _check_fk(model, Rs, ps, q):
-    import pinocchio as pin
-
-    f = ca.Function("fk", [q], [ca.vertcat(*[ca.vec(R) for R in Rs[1:]] + ps[1:])])
-    d = model.createData()
-    qv = np.random.default_rng(0).uniform(-np.pi, np.pi, model.nq)
-    pin.forwardKinematics(model, d, qv)
-    ref = np.concatenate([d.oMi[j].rotation.T.ravel() for j in range(1, model.njoints)]
-                         + [d.oMi[j].translation for j in range(1, model.njoints)])
-    err = np.abs(np.asarray(f(qv)).ravel() - ref).max()
-    if not err < 1e-10:
-        raise ValueError(f"symbolic forward kinematics differ from Pinocchio's ({err:.1e})")
 
 
 def _point_function(n: int) -> ca.Function:

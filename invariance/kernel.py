@@ -95,6 +95,20 @@ def _c_flat(blocks):
     return ca.vertcat(*[ca.vec(ca.SX(b).T) for b in blocks])
 
 
+
+def check_symbolic_fk(model, Rs, ps, q) -> None:
+    """Raise ValueError unless the symbolic joint poses (Rs, ps as functions of the symbol q) equal
+    Pinocchio's forward kinematics at a random configuration (to 1e-10)."""
+    f = ca.Function("fk", [q], [ca.vertcat(*[ca.vec(R) for R in Rs[1:]] + ps[1:])])
+    d = model.createData()
+    qv = np.random.default_rng(0).uniform(-np.pi, np.pi, model.nq)
+    pin.forwardKinematics(model, d, qv)
+    ref = np.concatenate([d.oMi[j].rotation.T.ravel() for j in range(1, model.njoints)]
+                         + [d.oMi[j].translation for j in range(1, model.njoints)])
+    err = np.abs(np.asarray(f(qv)).ravel() - ref).max()
+    if not err < 1e-10:
+        raise ValueError(f"symbolic forward kinematics differ from Pinocchio's ({err:.1e})")
+
 class ManipulabilityKernel:
     """All smooth per-step quantities of a point set in one compiled call (module docstring).
 
@@ -156,7 +170,7 @@ class ManipulabilityKernel:
         n = model.nv
         q = ca.SX.sym("q", n)
         Rs, ps, w_cols, v_cols = symbolic_kinematics(model, q)
-        self._check_fk(model, Rs, ps, q)
+        check_symbolic_fk(model, Rs, ps, q)
         frames = ca.vertcat(ca.DM.zeros(12), *[ca.vertcat(ca.vec(R), p) for R, p in zip(Rs[1:], ps[1:])])
         outs = [frames, ca.vertcat(*w_cols), ca.vertcat(*v_cols)]
         z = q
@@ -208,19 +222,6 @@ class ManipulabilityKernel:
             dA.append(dAk)
         outs = [_c_flat([pos.T]), _c_flat([J]), _c_flat(dJ), _c_flat([Js]), _c_flat(dJs), _c_flat([A]), _c_flat(dA)]
         return ca.Function("point", args, [ca.densify(o) for o in outs])
-
-    @staticmethod
-    def _check_fk(model, Rs, ps, q):
-        f = ca.Function("fk", [q], [ca.vertcat(*[ca.vec(R) for R in Rs[1:]] + ps[1:])])
-        d = model.createData()
-        rng = np.random.default_rng(0)
-        qv = rng.uniform(-np.pi, np.pi, model.nq)
-        pin.forwardKinematics(model, d, qv)
-        ref = np.concatenate([d.oMi[j].rotation.T.ravel() for j in range(1, model.njoints)]
-                             + [d.oMi[j].translation for j in range(1, model.njoints)])
-        err = np.abs(np.asarray(f(qv)).ravel() - ref).max()
-        if not err < 1e-10:
-            raise ValueError(f"symbolic forward kinematics differ from Pinocchio's ({err:.1e})")
 
     @staticmethod
     def _dM(model, cps, Rs, ps, w_cols, v_cols):
