@@ -6,7 +6,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kinematics, lie
-from .errors import AssemblyError
 from .module import Collision, Module
 from .tree import JointTree
 
@@ -268,10 +267,3 @@ class Robot:
             "mass_matrix_q0": self.mass_matrix(np.zeros(self.dof)).tolist(),
         }
 
-
-def check_frame_names(names: list[str]) -> None:
-    seen = set()
-    for n in names:
-        if n in seen:
-            raise AssemblyError(f"duplicate frame name {n!r}")
-        seen.add(n)

@@ -20,10 +20,6 @@ def _joint_distance(rec) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
 
 
-def _col(a: dict, key: str):
-    return a.get(key)
-
-
 def plot_experiment(result) -> list[Path]:
     spec, out = result.spec, Path(result.out)
     focus = spec.focus_point or spec.control_points[-1].name

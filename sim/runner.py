@@ -178,7 +178,7 @@ class InvarianceAdapter:
 
     MODES = {"nominal": 0, "corrective": 1, "dangerous_initial": 2, "fallback": 3}
 
-    def __init__(self, controller, n_points: int):
+    def __init__(self, controller):
         from invariance.constraint_set import KIND_CODES
 
         self.ctl = controller
@@ -225,7 +225,7 @@ def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_th
             ctl = controller_from_config(model, _invariance_config(c, spec, q0))
         except (TypeError, ValueError, KeyError) as exc:
             raise ExperimentConfigError(f"controller {c.label!r}: invariance: {exc}") from None
-        return InvarianceAdapter(ctl, len(points))
+        return InvarianceAdapter(ctl)
     if c.type == "preparatory":
         if c.potential is None:
             raise ExperimentConfigError(f"controller {c.label!r}: a preparatory controller needs a potential")
