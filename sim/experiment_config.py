@@ -374,8 +374,45 @@ class ControllerSpec(_Strict):
         return name
 
 
+class ActuationSpec(_Strict):
+    """``actuation:`` of a ``mode: dynamic`` safety experiment (:mod:`sim.joint_control.servo`): the joint PID
+    (:class:`invariance.control.joint.pid.JointPID`, gains from
+    :func:`invariance.control.joint.gains.tune_pid`) runs, with the physics, at ``pid_rate`` [Hz], a
+    whole multiple of the control rate 1/dt; ``bandwidth`` [Hz] is the PID design's closed-loop
+    bandwidth (None: tune_pid's default, 10 Hz)."""
+
+    pid_rate: Annotated[Finite, Gt(0), Le(1e6)] = 4000.0
+    bandwidth: Optional[Annotated[Finite, Gt(0), Le(1e4)]] = None
+
+
+class SensingSpec(_Strict):
+    """``sensing:`` of a safety experiment (:mod:`sim.sensing`): the controllers see each object as
+    a sensor sampling at ``rate`` [Hz] (30 .. 1/dt), delivering ``latency`` [s] later, with zero-mean
+    Gaussian position noise of σ = ``noise`` [m] per axis drawn from ``seed``; absent: ideal sensing."""
+
+    rate: Annotated[Finite, Ge(30.0), Le(1e6)] = 1000.0
+    latency: Annotated[Finite, Ge(0.0), Le(0.5)] = 0.0
+    noise: Annotated[Finite, Ge(0.0), Le(0.1)] = 0.0
+    seed: Annotated[StrictInt, Ge(0), Le(2**32 - 1)] = 0
+
+
+def _located_error(loc: tuple, message: str, value: Any) -> ValidationError:
+    """A validation error at ``loc`` (relative to the model raising it) for a check that needs
+    several fields: pydantic prefixes the model's own location, so the message names the key."""
+    from pydantic_core import InitErrorDetails, PydanticCustomError
+
+    return ValidationError.from_exception_data("ExperimentSpec", [InitErrorDetails(
+        type=PydanticCustomError("value_error", message), loc=loc, input=value)])
+
+
 class ExperimentSpec(_Strict):
-    """A safety experiment (``kind: safety``, the default): controllers compared around objects."""
+    """A safety experiment (``kind: safety``, the default): controllers compared around objects.
+
+    ``mode: kinematic`` (default): the commanded motion is followed exactly. ``mode: dynamic``: the
+    command becomes a joint reference tracked by the model-based joint PID through PyBullet torque
+    control with the rotor inertia emulated (``actuation:``, :class:`ActuationSpec`; only with
+    ``mode: dynamic``). ``sensing:`` (:class:`SensingSpec`): what the controllers see of the
+    objects; the world, the recording and the metrics use the truth."""
 
     kind: Literal["safety"] = "safety"
     name: str
@@ -397,11 +434,14 @@ class ExperimentSpec(_Strict):
     plots: list[Literal["mu", "V_r", "distance", "omega", "lambda1", "path", "mu_vs_distance", "joints",
                         "control_time", "h_r", "h_p", "mode"]] = ["mu", "V_r", "distance"]
     max_distance: PositiveLength = 1.0
+    actuation: Optional[ActuationSpec] = None
+    sensing: Optional[SensingSpec] = None
 
     @model_validator(mode="after")
     def _check(self):
         if self.q0 is not None and self.q0_deg is not None:
             raise ValueError("give q0 (rad) or q0_deg, not both")
+        self._check_rates()
         names = [c.name for c in self.control_points]
         if len(set(names)) != len(names):
             raise ValueError(f"control point names must be unique: {names}")
@@ -416,6 +456,23 @@ class ExperimentSpec(_Strict):
             if isinstance(point, str) and point not in names:
                 raise ValueError(f"object {o.name!r}: unknown control point {point!r} (control points: {names})")
         return self
+
+    def _check_rates(self) -> None:
+        """actuation only with mode: dynamic; pid_rate a whole multiple of 1/dt; sensing.rate <= 1/dt."""
+        control_rate = 1.0 / self.dt
+        if self.actuation is not None:
+            if self.mode != "dynamic":
+                raise _located_error(("actuation",), f"actuation is only meaningful with mode: dynamic "
+                                     f"(mode is {self.mode!r}): remove it or set mode: dynamic",
+                                     self.actuation.model_dump())
+            sub = self.actuation.pid_rate * self.dt
+            if abs(sub - round(sub)) > 1e-9 * max(1.0, sub) or round(sub) < 1:
+                raise _located_error(("actuation", "pid_rate"), f"pid_rate must be a whole multiple of the "
+                                     f"control rate 1/dt = {control_rate:g} Hz (pid_rate·dt = {sub:g})",
+                                     self.actuation.pid_rate)
+        if self.sensing is not None and self.sensing.rate > control_rate * (1 + 1e-12):
+            raise _located_error(("sensing", "rate"), f"the sensor rate must not exceed the control rate "
+                                 f"1/dt = {control_rate:g} Hz", self.sensing.rate)
 
     def controller_specs(self, where: Callable[[tuple], str] | None = None) -> list[ControllerSpec]:
         """Every controller entry merged over ``controller_defaults`` and validated (with its
