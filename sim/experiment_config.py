@@ -379,10 +379,12 @@ class ActuationSpec(_Strict):
     (:class:`invariance.control.joint.pid.JointPID`, gains from
     :func:`invariance.control.joint.gains.tune_pid`) runs, with the physics, at ``pid_rate`` [Hz], a
     whole multiple of the control rate 1/dt; ``bandwidth`` [Hz] is the PID design's closed-loop
-    bandwidth (None: tune_pid's default, 10 Hz)."""
+    bandwidth (None: tune_pid's default, 10 Hz); ``feedforward``: the model torque added to the
+    PID's (gravity g(q_r) by default; inverse dynamics along the reference; none)."""
 
     pid_rate: Annotated[Finite, Gt(0), Le(1e6)] = 4000.0
     bandwidth: Optional[Annotated[Finite, Gt(0), Le(1e4)]] = None
+    feedforward: Literal["none", "gravity", "inverse_dynamics"] = "gravity"
 
 
 class SensingSpec(_Strict):

@@ -7,10 +7,12 @@ One iteration at time t (t = 0, dt, 2 dt, ... while t < duration):
 3. the controller's step is called, ``command, info = controller.step(q, dq, objects, t)``
    (:class:`invariance.control.protocol.Controller`), with ``objects`` the objects'
    :class:`~invariance.objects.ObjectState` (position, velocity, acceleration, size: what the
-   controller may know); its wall time is measured with ``time.perf_counter`` around this call
+   controller may know): the truth, or with a ``sensor`` (:class:`sim.sensing.ObjectSensor`) what
+   it has delivered by t; its wall time is measured with ``time.perf_counter`` around this call
    only;
-4. the row (t, q, dq, command, distances, contacts, control points, object positions, control
-   time, ``info.record()``, optionally renamed by ``columns``) is recorded;
+4. the row (t, q, dq, command, distances, contacts, control points, true object positions, control
+   time, ``info.record()``, optionally renamed by ``columns``; with a sensor the positions it gave,
+   with an actuator the tracking error ‖q_r - q‖∞) is recorded;
 5. the world applies the command for dt (:meth:`World.step`).
 
 So row k holds the state at t_k and the command applied on [t_k, t_k + dt).
@@ -29,6 +31,7 @@ from invariance.control.protocol import Controller
 from .measurements import Measurer
 from .objects import SimObject
 from .recorder import Recorder
+from .sensing import ObjectSensor
 from .world import SimError, World
 
 log = logging.getLogger(__name__)
@@ -56,12 +59,13 @@ class LoopResult:
 def run_loop(world: World, objects: Iterable[SimObject], controller: Controller, duration: float,
              recorder: Recorder | None = None, progress: Progress | None = None, *,
              measurer: Measurer | None = None, progress_every: int = 100,
-             columns: Columns | None = None) -> LoopResult:
+             columns: Columns | None = None, sensor: ObjectSensor | None = None) -> LoopResult:
     """Run ``controller`` on ``world`` for ``duration`` seconds of simulated time.
 
     Objects not yet in the world are added. ``measurer`` defaults to one without control points
     (distances to all objects only). ``progress(step, total, t)`` is called every
-    ``progress_every`` steps and after the last one.
+    ``progress_every`` steps and after the last one. ``sensor``: the controller sees the objects
+    through it (:mod:`sim.sensing`); the measurements and the recording keep the truth.
     """
     for obj in objects:
         if obj.name not in world.objects:
@@ -78,16 +82,20 @@ def run_loop(world: World, objects: Iterable[SimObject], controller: Controller,
         t = world.time
         states = world.place_objects(t)
         m = measurer.measure()
+        seen = list(states.values()) if sensor is None else sensor.observe(t, states)
         c0 = time.perf_counter()
-        command, info = controller.step(m.q, m.dq, list(states.values()), t)
+        command, info = controller.step(m.q, m.dq, seen, t)
         ct = time.perf_counter() - c0
         t_ctrl += ct
         if recorder is not None:
+            q_ref = world.q_ref
             recorder.record(t, m.q, m.dq, command,
                             distances={n: d.distance for n, d in m.distances.items()},
                             contacts={n: d.contact for n, d in m.distances.items()},
                             points=m.points, objects={n: s.position for n, s in states.items()},
-                            control_time=ct, info=columns(info.record()) if columns else info.record())
+                            control_time=ct, info=columns(info.record()) if columns else info.record(),
+                            seen=None if sensor is None else sensor.seen_positions(),
+                            tracking_error=None if q_ref is None else float(np.max(np.abs(q_ref - m.q))))
         world.step(command)
         if progress is not None and ((k + 1) % progress_every == 0 or k + 1 == total):
             progress(k + 1, total, world.time)

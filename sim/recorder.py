@@ -6,6 +6,9 @@ Columns (one row per control step, in order of first appearance):
 - ``d_<object>`` signed robot-object distance [m] (inf = beyond the measurer's max distance),
   ``contact_<object>`` (0/1);
 - ``p_<point>_x|y|z`` control-point world positions [m]; ``o_<object>_x|y|z`` object positions;
+- with sensing (:mod:`sim.sensing`): ``seen_<object>_x|y|z`` the position the controller was given
+  (NaN before the first delivery); with dynamic actuation (:mod:`sim.joint_control.servo`):
+  ``tracking_error`` = ‖q_r - q‖∞ [rad] between the joint reference and the measured q;
 - ``control_time`` wall time of the controller call [s];
 - every controller quantity of the info dict (V_r, mu, omega1, omega2, active constraints, solve
   time, ...): a number or bool -> one column ``<key>``; a numeric numpy array (keep its size
@@ -108,7 +111,8 @@ class Recorder:
                *, distances: Mapping[str, float] | None = None, contacts: Mapping[str, bool] | None = None,
                points: Mapping[str, ArrayLike] | None = None,
                objects: Mapping[str, ArrayLike] | None = None, control_time: float | None = None,
-               info: Mapping[str, Any] | None = None) -> None:
+               info: Mapping[str, Any] | None = None, seen: Mapping[str, ArrayLike] | None = None,
+               tracking_error: float | None = None) -> None:
         """Append one row."""
         row: dict[str, Any] = {"t": float(t)}
         _flatten("q", np.asarray(q, dtype=float), row)
@@ -125,6 +129,11 @@ class Recorder:
         for name, p in (objects or {}).items():
             for axis, x in zip("xyz", np.asarray(p, dtype=float)):
                 row[f"o_{name}_{axis}"] = float(x)
+        for name, p in (seen or {}).items():
+            for axis, x in zip("xyz", np.asarray(p, dtype=float)):
+                row[f"seen_{name}_{axis}"] = float(x)
+        if tracking_error is not None:
+            row["tracking_error"] = float(tracking_error)
         if control_time is not None:
             row["control_time"] = float(control_time)
         extra: dict[str, Any] = {}

@@ -2,7 +2,10 @@
 
 For every controller of the experiment a fresh PyBullet world is built from the robot's URDF
 export, the objects follow their scripted trajectories, the controller runs at 1/dt Hz with the
-objects' positions, velocities and accelerations, and a :class:`~sim.recorder.Recorder` collects
+objects' positions, velocities and accelerations (or, with ``sensing:``, what a fresh
+:class:`~sim.sensing.ObjectSensor` delivers: the same noise for every controller), its command is
+followed exactly (``mode: kinematic``) or tracked by the joint PID in PyBullet (``mode: dynamic``,
+:class:`~sim.joint_control.servo.JointServo`), and a :class:`~sim.recorder.Recorder` collects
 the rows. :func:`simulate` runs in memory and returns an :class:`~sim.experiment.ExperimentResult`
 ({controller label: metrics}, recorders, the config with λ_tar and object starts resolved);
 :class:`sim.experiment.Experiment` writes the files (``DIR`` = ``--out``):
@@ -33,13 +36,22 @@ from invariance.measures.lambda_search import lambda_supremum
 from invariance.measures.manipulability import manipulability
 from modules import assemble, lie
 
-from .experiment_config import ControllerSpec, ExperimentConfigError, ExperimentSpec, LambdaTarget, RelativeThreshold
+from .experiment_config import (
+    ActuationSpec,
+    ControllerSpec,
+    ExperimentConfigError,
+    ExperimentSpec,
+    LambdaTarget,
+    RelativeThreshold,
+)
 from .experiment_files import slug
 from .experiment_result import ExperimentResult
+from .joint_control.servo import JointServo
 from .loop import run_loop
 from .measurements import Measurer
 from .objects import Approach, Box, Line, SimObject, Sphere, Static, Trajectory, Waypoints
 from .recorder import Recorder
+from .sensing import ObjectSensor, SensorParams
 from .world import World
 
 log = logging.getLogger(__name__)
@@ -231,10 +243,15 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
         recorder = Recorder(spec.dt)
         with World(urdf, base_position=base[:3, 3], base_orientation=quat, dt=spec.dt, mode=spec.mode,
                    command=controller.command.value, q0=q0) as world:
+            if spec.mode == "dynamic":
+                act = spec.actuation or ActuationSpec()
+                JointServo(world, robot, pid_rate=act.pid_rate, bandwidth=act.bandwidth, feedforward=act.feedforward)
+            sensor = ObjectSensor(SensorParams(**spec.sensing.model_dump())) if spec.sensing else None
             measurer = Measurer(world, max_distance=spec.max_distance)
             cb = (lambda k, n, t, _l=c.label: progress(_l, k, n, t)) if progress else None
             run_loop(world, objects, controller, spec.duration, recorder, cb, measurer=measurer,
-                     progress_every=max(1, int(0.1 / spec.dt)), columns=_point_columns(list(points)))
+                     progress_every=max(1, int(0.1 / spec.dt)), columns=_point_columns(list(points)),
+                     sensor=sensor)
         thresholds: dict[str, Any] = {}
         if c.type == "hierarchical":
             thresholds = dict(danger_key="V_r_max", danger_level=c.v_danger, emergency_level=c.v_emergency)
@@ -277,6 +294,8 @@ def _path_metrics(recorder: Recorder, robot) -> dict:
     tool = np.array([robot.tool_pose(q)[:3, 3] for q in Q[:: max(1, len(Q) // 500)]]) if len(Q) else np.zeros((0, 3))
     tool_path = float(np.sum(np.linalg.norm(np.diff(tool, axis=0), axis=1))) if len(tool) > 1 else 0.0
     out = {"joint_path_length": joint_path, "tool_path_length_approx": tool_path}
+    if "tracking_error" in a:  # mode: dynamic
+        out["max_tracking_error"] = float(np.max(a["tracking_error"]))
     for key in ("V_r_max",):
         if key in a:
             out[f"max_{key}"] = float(np.nanmax(a[key]))

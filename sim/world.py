@@ -36,6 +36,11 @@ Modes
       limited velocity command, or, for acceleration commands, a reference velocity integrated
       from the commanded accelerations (with the same limits). q and dq are read back from
       PyBullet after ``stepSimulation``; tracking is then only as good as the motors.
+    - ``mode="dynamic"`` with an :class:`Actuator` (:meth:`World.set_actuator`, e.g.
+      :class:`sim.joint_control.servo.JointServo`: torque control through the joint PID): the
+      command is integrated exactly as in kinematic mode, with the same limits, but into a joint
+      *reference* (q_r, q̇_r) (:attr:`World.q_ref`), which the actuator tracks over the step; q and
+      dq are read back from PyBullet. The velocity motors are not used.
 
 Objects
     :meth:`World.add_object` creates a massless (static, kinematically moved) PyBullet body with
@@ -56,7 +61,7 @@ import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 import pybullet as pb
@@ -75,6 +80,17 @@ COMMANDS = ("velocity", "acceleration")
 
 class SimError(ExperimentError, ValueError):
     """A simulation set-up or command is invalid (the message names the value)."""
+
+
+class Actuator(Protocol):
+    """Drives a dynamic-mode world's arm along a joint reference over one step (see the module docstring)."""
+
+    def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """The world was reset to (q, q̇): clear the actuator's state."""
+
+    def follow(self, t: float, q_ref: np.ndarray, dq_ref: np.ndarray, q_next: np.ndarray,
+               dq_next: np.ndarray) -> None:
+        """Drive the arm from t to t + dt, the reference going from (q_ref, dq_ref) to (q_next, dq_next)."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +186,7 @@ class World:
             pb.setPhysicsEngineParameter(fixedTimeStep=self.dt, physicsClientId=self.client)
         self._objects: dict[str, SimObject] = {}
         self._bodies: dict[str, int] = {}
+        self.actuator: Actuator | None = None
         self.reset(np.zeros(self.dof) if q0 is None else q0, dq0)
 
     # ------------------------------------------------------------------ set-up
@@ -257,9 +274,25 @@ class World:
                            f"of joint {j.name!r}")
         self._q, self._dq = q.copy(), dq.copy()
         self._v_ref = dq.copy()
+        self._q_ref, self._dq_ref = q.copy(), dq.copy()
         self._time0, self.steps = float(time), 0
         self.time = self._time0
         self._write_joint_states()
+        if self.actuator is not None:
+            self.actuator.reset(self.q, self.dq)
+
+    def set_actuator(self, actuator: Actuator) -> None:
+        """Let ``actuator`` drive the arm along the integrated reference (dynamic mode only)."""
+        if self.mode != "dynamic":
+            raise SimError(f"an actuator needs a World in dynamic mode, got mode={self.mode!r}")
+        self.actuator = actuator
+        self._q_ref, self._dq_ref = self.q, self.dq
+        actuator.reset(self.q, self.dq)
+
+    @property
+    def q_ref(self) -> np.ndarray | None:
+        """The joint reference the actuator tracks (copy; None without an actuator)."""
+        return None if self.actuator is None else self._q_ref.copy()
 
     def _write_joint_states(self) -> None:
         for k, j in enumerate(self._bullet_idx):
@@ -276,10 +309,16 @@ class World:
         v = np.clip(v, -self.velocity_limits, self.velocity_limits)
         return np.clip(v, (self.lower - q) / self.dt, (self.upper - q) / self.dt)
 
-    def _integrate_acceleration(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _integrate(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, dq) after one step of the (limited) command u from (q, dq): the kinematic mode's law."""
+        if self.command_type == "velocity":
+            v = self.limit_velocity(u, q)
+            return np.clip(q + v * self.dt, self.lower, self.upper), v
+        return self._integrate_acceleration(q, dq, u)
+
+    def _integrate_acceleration(self, q: np.ndarray, dq: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Exact constant-acceleration step with velocity saturation and inelastic position stops."""
-        dt, q, dq, vmax = self.dt, self._q, np.clip(self._dq, -self.velocity_limits, self.velocity_limits), \
-            self.velocity_limits
+        dt, dq, vmax = self.dt, np.clip(dq, -self.velocity_limits, self.velocity_limits), self.velocity_limits
         v1 = dq + a * dt
         q1 = q + dq * dt + 0.5 * a * dt * dt
         sat = np.abs(v1) > vmax
@@ -303,13 +342,13 @@ class World:
         if self.command_type == "acceleration":
             u = np.clip(u, -self.acceleration_limits, self.acceleration_limits)
         if self.mode == "kinematic":
-            if self.command_type == "velocity":
-                v = self.limit_velocity(u, self._q)
-                self._q = np.clip(self._q + v * self.dt, self.lower, self.upper)
-                self._dq = v
-            else:
-                self._q, self._dq = self._integrate_acceleration(u)
+            self._q, self._dq = self._integrate(self._q, self._dq, u)
             self._write_joint_states()
+        elif self.actuator is not None:
+            q_next, dq_next = self._integrate(self._q_ref, self._dq_ref, u)
+            self.actuator.follow(self.time, self._q_ref, self._dq_ref, q_next, dq_next)
+            self._q_ref, self._dq_ref = q_next, dq_next
+            self._read_joint_states()
         else:
             if self.command_type == "velocity":
                 v = self.limit_velocity(u, self._q)

@@ -5,7 +5,8 @@ inputs, so :class:`TorqueDriver` uses the world's body and client directly: ``TO
 with the world's velocity motors already disabled (``World`` sets their force to 0 on load),
 PyBullet's default link damping set to 0 (the model has none), one ``stepSimulation`` per call at
 the world's ``dt`` (``World`` sets ``fixedTimeStep = dt`` in dynamic mode; use
-``World(..., mode="dynamic", dt=1/12000)`` for the 12 kHz joint loop). The world's own clock and
+``World(..., mode="dynamic", dt=1/12000)`` for the 12 kHz joint loop), or at ``dt`` when the caller
+set another ``fixedTimeStep`` (:class:`sim.joint_control.servo.JointServo`). The world's own clock and
 ``q``/``dq`` are not updated: read :meth:`TorqueDriver.state`.
 
 Rotor inertia. PyBullet has no rotor (armature) model: its arm obeys M(q) q̈ + h = τ, while the
@@ -34,7 +35,7 @@ class TorqueDriver:
     """Apply joint torques to a dynamic-mode :class:`World` and step it (see the module docstring)."""
 
     def __init__(self, world: World, model: pin.Model | None = None, *, rotor_emulation: bool = True,
-                 torque_limits=None) -> None:
+                 torque_limits=None, dt: float | None = None) -> None:
         if world.mode != "dynamic":
             raise SimError(f"TorqueDriver needs a World in dynamic mode, got mode={world.mode!r}")
         if rotor_emulation and model is None:
@@ -46,7 +47,7 @@ class TorqueDriver:
         self.armature = np.zeros(world.dof) if model is None else np.asarray(model.armature, dtype=float).copy()
         self.torque_limits = np.array([j.effort_limit for j in world.joints]) if torque_limits is None else \
             np.broadcast_to(np.asarray(torque_limits, dtype=float), (world.dof,)).copy()
-        self.dt = world.dt
+        self.dt = world.dt if dt is None else float(dt)  # the physics step (fixedTimeStep) of one call
         self.time = 0.0
         self.steps = 0
         c, body = world.client, world.robot
@@ -66,15 +67,16 @@ class TorqueDriver:
         s = pb.getJointStates(self.world.robot, self._idx, physicsClientId=self.world.client)
         return np.array([x[0] for x in s]), np.array([x[1] for x in s])
 
-    def step(self, tau, external=None) -> None:
+    def step(self, tau, external=None, state=None) -> None:
         """Apply the torques τ (saturated) for one dt. ``external``: the joint torques J^T F of
         external forces applied to the body for this step (with ``applyExternalForce``); the rotor
-        emulation needs them, since the rotors resist the acceleration they cause too."""
+        emulation needs them, since the rotors resist the acceleration they cause too. ``state``:
+        (q, q̇) if the caller has just read :meth:`state` (saves reading it again)."""
         tau = np.clip(np.asarray(tau, dtype=float), -self.torque_limits, self.torque_limits)
         self.last_torque = tau
         applied = tau
         if self.rotor_emulation and np.any(self.armature):
-            q, dq = self.state()
+            q, dq = self.state() if state is None else state
             total = tau if external is None else tau + np.asarray(external, dtype=float)
             ddq = pin.aba(self.model, self.data, q, dq, total)
             applied = tau - self.armature * ddq
