@@ -4,7 +4,9 @@ PyBullet at 4 kHz), on ``indy7_singular_approach`` (repulsive + PSD only, 1.5 s 
 servo's own cost (``World.step`` with the :class:`~sim.joint_control.servo.JointServo` against the
 kinematic ``World.step``). Also the tracking error ‖q_r - q‖∞ of the dynamic runs.
 
-The step time is timed between the loop's first and last progress calls (setup excluded).
+The step time is timed between the loop's first and last progress calls (setup excluded), split
+into the controller's mean step time and the rest (objects, sensor, measuring, recording, world
+step); the fastest of ``--repeat`` interleaved runs is shown (the machine may be shared).
 Goal printed here: the servo adds < 0.5 ms per control step at pid_rate 4 kHz.
 
 Run: ``python benchmarks/bench_sensing_actuation.py [--duration 1.5] [--repeat 3]``
@@ -12,7 +14,6 @@ Run: ``python benchmarks/bench_sensing_actuation.py [--duration 1.5] [--repeat 3
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import tempfile
 import time
@@ -39,15 +40,16 @@ CASES = {
 }
 
 
-def step_time(overrides: dict, duration: float) -> tuple[float, float | None]:
-    """(wall time per control step, max tracking error) of one run."""
+def step_time(overrides: dict, duration: float) -> tuple[float, float, float | None]:
+    """(wall time per control step, of it in the controller, max tracking error) of one run."""
     spec, data = load_experiment(shipped_configs() / "experiments" / "indy7_singular_approach.yaml",
                                  {"duration": duration, "controllers": [{"label": "psd", "potential": "psd_distance"}],
                                   **overrides})
     marks: list[tuple[int, float]] = []
     res = simulate(spec, data, progress=lambda label, k, n, t: marks.append((k, time.perf_counter())))
     (k0, t0), (k1, t1) = marks[0], marks[-1]
-    return (t1 - t0) / (k1 - k0), res.metrics["psd"].get("max_tracking_error")
+    m = res.metrics["psd"]
+    return (t1 - t0) / (k1 - k0), m["control_time_mean"], m.get("max_tracking_error")
 
 
 def world_step_time(mode: str, steps: int = 2000) -> float:
@@ -71,14 +73,19 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=1.5)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print(f"{'indy7_singular_approach, repulsive + PSD':<40} {'ms / control step':>18} {'max ‖q_r - q‖∞ [rad]':>22}")
-    for name, overrides in CASES.items():
-        runs = [step_time(overrides, args.duration) for _ in range(args.repeat)]
-        err = runs[0][1]
-        print(f"{name:<40} {1e3 * statistics.median(r[0] for r in runs):18.3f} "
-              f"{'-' if err is None else f'{err:.2e}':>22}")
-    kin = statistics.median(world_step_time("kinematic") for _ in range(args.repeat))
-    dyn = statistics.median(world_step_time("dynamic") for _ in range(args.repeat))
+    runs: dict[str, list] = {name: [] for name in CASES}
+    for _ in range(args.repeat):  # interleaved, the fastest of the repeats (the machine is shared)
+        for name, overrides in CASES.items():
+            runs[name].append(step_time(overrides, args.duration))
+    print(f"{'indy7_singular_approach, repulsive + PSD':<38} {'ms / step':>10} {'controller':>11} {'rest':>7} "
+          f"{'max ‖q_r - q‖∞ [rad]':>21}")
+    for name, rs in runs.items():
+        best = min(rs)
+        err = best[2]
+        print(f"{name:<38} {1e3 * best[0]:10.3f} {1e3 * best[1]:11.3f} {1e3 * (best[0] - best[1]):7.3f} "
+              f"{'-' if err is None else f'{err:.2e}':>21}")
+    kin = min(world_step_time("kinematic") for _ in range(args.repeat))
+    dyn = min(world_step_time("dynamic") for _ in range(args.repeat))
     verdict = "PASS" if dyn - kin < GOAL else "over"
     print(f"World.step alone: kinematic {1e3 * kin:.3f} ms, dynamic + JointServo 4 kHz {1e3 * dyn:.3f} ms; "
           f"servo adds {1e3 * (dyn - kin):.3f} ms (goal < {1e3 * GOAL:.1f} ms: {verdict})")
