@@ -6,7 +6,7 @@ the controller is given what :class:`ObjectSensor` delivers (``run_loop(..., sen
 
 With f the sample rate [Hz], L the latency [s], σ the noise [m] and x(t) an object's true position:
 
-    sample instants     s_k = k / f,                       k = 0, 1, 2, ...
+    sample instants     s_k = k / f,                       k = 0, 1, 2, ...  (from the first call on)
     measurement         y_k = x(s_k) + n_k,                 n_k ~ N(0, σ² I₃), independent
     delivery            at s_k + L
     at control time t   k(t) = the newest sample delivered, the largest k with s_k + L <= t
@@ -106,6 +106,8 @@ class ObjectSensor:
         X = np.array([s.position for s in states], dtype=float).reshape(-1, 3)
         if self._prev is not None and t < self._prev[0]:
             raise SimError(f"sensor: time went back from {self._prev[0]!r} to {t!r}")
+        if self._prev is None:  # the sensor starts with the first call: its first sample is the first s_k >= t
+            self._next = max(0, math.ceil((t - EPS) * p.rate))
         # take every sample s_k <= t: the truth interpolated between the last call and this one
         while self._next / p.rate <= t + EPS:
             s = self._next / p.rate

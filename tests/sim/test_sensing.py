@@ -155,3 +155,12 @@ def test_experiment_with_sensing_records_the_truth_and_what_was_seen():
     e = seen[n] - truth[2 * ((n - lag) // 2)]
     assert 0.5 * sigma < e.std() < 1.5 * sigma and np.abs(e).max() < 6 * sigma
     assert not np.array_equal(sensed["q_0"], ideal["q_0"])  # the controller acted on what it saw
+
+
+def test_a_sensor_started_late_samples_from_its_first_call_on():
+    s = ObjectSensor(rate=100.0, latency=0.01)
+    assert s.observe(2.0, {"ball": BALL.state(2.0)}) == []  # s_200 = 2.0 is taken now, delivered at 2.01
+    assert s.observe(2.005, {"ball": BALL.state(2.005)}) == []
+    seen = s.observe(2.01, {"ball": BALL.state(2.01)})
+    assert s.delivered == 200
+    np.testing.assert_array_equal(seen[0].position, BALL.state(2.0).position)
