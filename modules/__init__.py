@@ -28,6 +28,7 @@ from .protocol import ConnectionCode, format_chain, looks_like_code_chain, parse
 from .robot import Robot
 from .robot_config import available_robots, base_pose_matrix, load_robot_spec, robot_config_path
 from .serial import serial_robot
+from .suggestions import did_you_mean
 from .tree import JointTree
 
 __all__ = [
@@ -96,6 +97,7 @@ def assemble(spec, *, catalog: Catalog | None = None, base_pose=None, name: str 
     if text.endswith((".yaml", ".yml")):
         raise RobotConfigError(f"{text}: no such robot file")
     if "-" not in text and not looks_like_code_chain(text) and text not in catalog.by_name:
-        raise RobotConfigError(f"unknown robot {text!r}: not a chain and not a robot file in robots/ of "
-                               f"the configuration directories (available: {', '.join(available_robots())})")
+        robots = available_robots()
+        raise RobotConfigError(f"unknown robot {text!r}{did_you_mean(text, robots)} (not a chain and not a robot "
+                               f"file in robots/ of the configuration directories; available: {', '.join(robots)})")
     return assemble_codes([_codes(text, catalog)], catalog, name=name or "", base_pose=pose)

@@ -14,6 +14,7 @@ from typing import Iterable
 from .config_paths import config_dirs, list_configs
 from .errors import ModuleDefinitionError
 from .module import Module, load_module
+from .suggestions import did_you_mean
 
 
 @dataclass(frozen=True)
@@ -68,8 +69,16 @@ class Catalog:
     def get(self, key: int | str) -> Module:
         """A module by ID (int or 3-digit string) or by name; KeyError if unknown."""
         if isinstance(key, int) or (isinstance(key, str) and key.isdigit()):
-            return self.by_id[int(key)]
-        return self.by_name[key]
+            try:
+                return self.by_id[int(key)]
+            except KeyError:
+                raise KeyError(f"unknown module ID {int(key):03d} (known: "
+                               f"{', '.join(f'{i:03d}' for i in sorted(self.by_id))})") from None
+        try:
+            return self.by_name[key]
+        except KeyError:
+            raise KeyError(f"unknown module {key!r}{did_you_mean(key, self.by_name)} "
+                           f"(known: {', '.join(sorted(self.by_name))})") from None
 
 
 @lru_cache(maxsize=8)

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 from .errors import ConfigNotFoundError
+from .suggestions import did_you_mean
 
 #: environment variable naming user configuration directories (os.pathsep-separated)
 ENV_VAR = "INVARIANCE_CONFIGS"
@@ -125,6 +126,7 @@ def find_config(kind: str, name: str) -> Path:
         p = d / kind / filename
         if p.is_file():
             return p
-    available = ", ".join(list_configs(kind, f"*{Path(filename).suffix}")) or "none"
-    raise ConfigNotFoundError(f"no {kind} file {filename!r} in {', '.join(str(d / kind) for d in dirs)} "
-                              f"(available: {available})")
+    names = list(list_configs(kind, f"*{Path(filename).suffix}"))
+    hint = did_you_mean(Path(filename).stem, names)
+    raise ConfigNotFoundError(f"no {kind} file {filename!r}{hint} in {', '.join(str(d / kind) for d in dirs)} "
+                              f"(available: {', '.join(names) or 'none'})")

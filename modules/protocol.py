@@ -21,6 +21,7 @@ import re
 from dataclasses import dataclass
 
 from .errors import ProtocolError
+from .suggestions import did_you_mean
 
 OFFSET_DIGIT_TO_DEG = {1: 0, 2: 90, 4: 180, 8: 270}
 DEG_TO_OFFSET_DIGIT = {v: k for k, v in OFFSET_DIGIT_TO_DEG.items()}
@@ -104,7 +105,7 @@ def parse_name_chain(chain: str, catalog, default_tree: int | None = None) -> li
         try:
             module = catalog.by_name[parts[0]]
         except KeyError:
-            raise ProtocolError(f"{where}: unknown module name {parts[0]!r} "
+            raise ProtocolError(f"{where}: unknown module name {parts[0]!r}{did_you_mean(parts[0], catalog.by_name)} "
                                 f"(known: {', '.join(sorted(catalog.by_name))})") from None
         if len(parts) > 1 and parts[1] != "":
             if len(parts[1]) != 1 or not is_ascii_digit(parts[1]):

@@ -3,8 +3,11 @@
     invariance assemble CHAIN_OR_ROBOT_NAME [--urdf PATH] [--json]
     invariance indices ROBOT [--samples N] [--json]
     invariance run [CONFIG.yaml | NAME] [--out DIR] [--set key=value ...] [--no-plots] [--quiet]
-                   [--video | --gif] [--fps N] [--resolution WxH]
-    invariance regress [EXPERIMENT ...] [--update-baseline]
+                   [--video | --gif] [--fps N] [--resolution WxH] [--parquet]
+    invariance regress [EXPERIMENT ...] [--update-baseline] [--quiet]
+
+Progress (``run``, ``regress``) goes to stderr: tqdm bars on a terminal, a few lines otherwise
+(:mod:`sim.progress`); ``--quiet`` turns it off. Results go to stdout.
     invariance list robots|modules|experiments
     invariance --version
 
@@ -70,8 +73,10 @@ def cmd_assemble(args) -> int:
 def cmd_indices(args) -> int:
     """``invariance indices``: the Table 2.4 manipulability indices of a robot and of its comparison robot."""
     from invariance.measures.indices import format_table, manipulability_indices
-    from modules import available_robots
+    from modules import assemble, available_robots
 
+    if args.robot not in available_robots():
+        assemble(args.robot)  # a chain, or the one-line "unknown robot ...; did you mean ...?"
     other = args.compare or (f"{args.robot}_no_offset" if f"{args.robot}_no_offset" in available_robots() else None)
     if other is None:
         raise KeyError(f"no robot to compare {args.robot!r} with: give --compare ROBOT")
@@ -93,8 +98,10 @@ def cmd_run(args) -> int:
     import time
     from pathlib import Path
 
+    from .console import metrics_listing, safety_table
     from .experiment import Experiment
     from .experiment_files import slug
+    from .progress import Progress
     from .run_output import check_output_dir, ensure_unlocked
 
     exp = Experiment.load(args.config or DEFAULT_EXPERIMENT, args.set)
@@ -103,37 +110,24 @@ def cmd_run(args) -> int:
         from .video import check_options
 
         check_options(args.video, args.fps, args.resolution)
+    if args.parquet:  # without the extra, the one line printed, before the run
+        from .recorder import require_parquet
+
+        require_parquet()
     out = Path(args.out) if args.out else Path("runs") / slug(exp.path.stem)
     check_output_dir(out)  # before the first line, so that a bad or busy --out is the one line printed
     ensure_unlocked(out)
     t0 = time.perf_counter()
-    last: dict[str, int] = {}
-
-    def progress(label, k, n, t):
-        if args.quiet:
-            return
-        if k == n or k - last.get(label, 0) >= n // 10:
-            last[label] = k
-            print(f"  [{label}] {100 * k // n:3d}%  t = {t:6.3f} s", file=sys.stderr, flush=True)
-
     print(f"experiment {exp.path} ({exp.kind}) -> {out}", file=sys.stderr)
-    result = exp.run(out, plots=not args.no_plots, progress=progress, video=args.video, fps=args.fps,
-                     resolution=args.resolution)
+    with Progress(quiet=args.quiet) as progress:
+        result = exp.run(out, plots=not args.no_plots, progress=progress, video=args.video, fps=args.fps,
+                         resolution=args.resolution, parquet=args.parquet)
     if result.kind == "safety":
-        print(f"{'controller':<32} {'min dist [m]':>12} {'collision':>9} {'max V_r':>8} {'t danger':>8} "
-              f"{'t emerg':>8} {'step mean/p99 [µs]':>19}")
-        for label, m in result.metrics.items():
-            md = m.get("min_distance")
-            print(f"{label:<32} {md if md is not None else float('nan'):12.4f} {str(m.get('collision')):>9} "
-                  f"{m.get('max_V_r_max', float('nan')):8.2f} {m.get('time_in_danger', float('nan')):8.3f} "
-                  f"{m.get('time_in_emergency', float('nan')):8.3f} "
-                  f"{1e6 * m.get('control_time_mean', float('nan')):9.1f}/"
-                  f"{1e6 * m.get('control_time_p99', float('nan')):<9.1f}")
+        print(safety_table(result.metrics))
     else:
         for label, metrics in result.metrics.items():
             print(f"{label}:")
-            for k, v in metrics.items():
-                print(f"  {k:<34} {v}")
+            print(metrics_listing(metrics))
     files = ", ".join(str(p.relative_to(out)) for p in result.files)
     print(f"wrote {len(result.files)} files in {out}/ in {time.perf_counter() - t0:.1f} s: {files}")
     return 0
@@ -143,14 +137,17 @@ def cmd_regress(args) -> int:
     """``invariance regress``: run the regression experiments against the baseline; 1 if a metric drifted."""
     from pathlib import Path
 
+    from .progress import Progress
     from .regression import DEFAULT_EXPERIMENTS, run_regression
     from .run_output import check_output_dir
 
     out = Path(args.out or "runs/regression")
     check_output_dir(out, replaced=False)  # written into (each experiment's subfolder replaced)
-    rows, png = run_regression(out, args.experiments or DEFAULT_EXPERIMENTS, args.set, args.update_baseline,
-                               progress=lambda name: print(f"running {name} ...", file=sys.stderr, flush=True),
-                               rtol=args.rtol)
+    experiments = args.experiments or DEFAULT_EXPERIMENTS
+    with Progress(quiet=args.quiet, leave=False) as progress:
+        rows, png = run_regression(out, experiments, args.set, args.update_baseline,
+                                   progress=lambda name: progress.task(name, len(experiments)),
+                                   step_progress=progress, rtol=args.rtol)
     drift = [r for r in rows if r["drift"]]
     new = [r for r in rows if r["new"]]
     for r in drift:
@@ -230,7 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key, e.g. --set duration=2 --set controllers.1.k_p=0.5")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or lines")
+    p.add_argument("--parquet", action="store_true",
+                   help="also write DIR/<controller>/timeseries.parquet (needs: pip install 'invariance[parquet]')")
     p.add_argument("--video", action="store_const", const="mp4", dest="video", default=None,
                    help="also render each controller's run to DIR/<controller>/run.mp4 (sim.video)")
     p.add_argument("--gif", action="store_const", const="gif", dest="video", help="the same as a GIF (run.gif)")
@@ -244,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--rtol", type=float, default=0.05, help="relative tolerance before a metric counts as drift")
     p.add_argument("--update-baseline", action="store_true", help="store the current metrics as the baseline")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or lines")
     p.set_defaults(func=cmd_regress)
     p = sub.add_parser("list", parents=[common], help="list the robots, modules or experiments (shipped and --configs)")
     p.add_argument("what", choices=LISTABLE)

@@ -14,7 +14,8 @@ safety experiment: its controllers; a task: one run, labelled by its kind). ``ru
 
     DIR/config.resolved.yaml        the experiment as run (overrides and defaults resolved)
     DIR/metrics.json                {label: metrics}
-    DIR/<slug>/timeseries.csv       the label's time series (and .parquet if pyarrow is importable)
+    DIR/<slug>/timeseries.csv       the label's time series, 9 significant digits (sim.recorder)
+    DIR/<slug>/timeseries.parquet   with parquet=True (the ``parquet`` extra: pyarrow), float64
     DIR/<slug>/metrics.json         the label's metrics
     DIR/*.png                       with plots=True (sim.plots)
     DIR/<slug>/run.mp4|gif          with video="mp4"|"gif" (safety: sim.video, replayed after the run)
@@ -83,7 +84,7 @@ class Experiment:
 
     def run(self, out: str | Path | None = None, plots: bool = False,
             progress: Progress | None = None, video: str | None = None, fps: float = 30.0,
-            resolution: str | tuple[int, int] = (640, 480)) -> ExperimentResult:
+            resolution: str | tuple[int, int] = (640, 480), parquet: bool = False) -> ExperimentResult:
         """Simulate; write the files into ``out`` only if given (``plots`` and ``video`` need ``out``).
 
         ``video="mp4"|"gif"`` also renders each controller's recorded run to ``<slug>/run.<video>``
@@ -93,9 +94,18 @@ class Experiment:
         With ``out`` the run is atomic (:mod:`sim.run_output`): the files go into a partial folder
         beside ``out`` that replaces ``out`` only once complete; a second run into ``out`` meanwhile
         is refused (:class:`~sim.run_output.OutputLockedError`); an interrupted or failed run leaves
-        ``out`` as it was and its own output in ``<out>.incomplete`` (``run.json`` says why)."""
+        ``out`` as it was and its own output in ``<out>.incomplete`` (``run.json`` says why).
+
+        ``parquet=True`` also writes each time series as Parquet (checked before the simulation:
+        :class:`~sim.recorder.ParquetUnavailableError` without the ``parquet`` extra)."""
         if plots and out is None:
             raise ValueError("plots are written as PNG files: give out (a directory)")
+        if parquet:
+            from .recorder import require_parquet
+
+            if out is None:
+                raise ValueError("Parquet is a file format: give out (a directory)")
+            require_parquet()
         if video is not None:
             from .video import VideoError, check_options
 
@@ -112,7 +122,7 @@ class Experiment:
         info = {"experiment": self.name, "kind": self.kind, "source": str(self.path) if self.path else None}
         with atomic_output(out, info) as partial:
             result = self._simulate(partial, progress)
-            result.save(partial)
+            result.save(partial, parquet=parquet)
             if plots:
                 from .plots import plot_experiment
 

@@ -5,11 +5,11 @@
 """
 from __future__ import annotations
 
-import difflib
 import re
 from pathlib import Path
 
 from modules.config_paths import list_configs
+from modules.suggestions import did_you_mean
 
 from .experiment_config import ExperimentConfigError
 
@@ -32,9 +32,8 @@ def experiment_path(name_or_path: str | Path) -> Path:
     if p.name in found:
         return found[p.name]
     names = list(found)
-    close = difflib.get_close_matches(p.name, names, n=3, cutoff=0.5)
-    hint = f"; did you mean {', '.join(close)}?" if close else ""
-    raise ExperimentConfigError(f"unknown experiment {p.name!r}{hint} (available: {', '.join(names)})")
+    raise ExperimentConfigError(f"unknown experiment {p.name!r}{did_you_mean(p.name, names)} "
+                                f"(available: {', '.join(names)})")
 
 
 def slug(label: str) -> str:

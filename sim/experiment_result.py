@@ -32,13 +32,14 @@ class ExperimentResult:
         """label -> {column: array} (see :meth:`sim.recorder.Recorder.arrays`)."""
         return {label: rec.arrays() for label, rec in self.recorders.items()}
 
-    def save(self, out: str | Path) -> list[Path]:
-        """Write config.resolved.yaml, metrics.json and every label's time series and metrics into ``out``."""
+    def save(self, out: str | Path, parquet: bool = False) -> list[Path]:
+        """Write config.resolved.yaml, metrics.json and every label's time series (CSV; with
+        ``parquet`` also Parquet, see :mod:`sim.recorder`) and metrics into ``out``."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         written: list[Path] = []
         for label, rec in self.recorders.items():
-            written += rec.write(out / slug(label), metrics=self.metrics[label]).values()
+            written += rec.write(out / slug(label), metrics=self.metrics[label], parquet=parquet).values()
         path = out / "config.resolved.yaml"
         path.write_text(yaml.safe_dump(plain(self.resolved), sort_keys=False))
         written += [path, write_json(out / "metrics.json", self.metrics)]

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
-import pybullet as pb
 
+from .bullet import pb
 from .world import SimError, World
 
 

@@ -1,4 +1,4 @@
-"""Per-step recording of a simulation: numpy arrays, a time-series CSV (and Parquet), metrics.json.
+"""Per-step recording of a simulation: numpy arrays, a time-series CSV (Parquet on request), metrics.json.
 
 Columns (one row per control step, in order of first appearance):
 
@@ -17,9 +17,13 @@ Columns (one row per control step, in order of first appearance):
 their first axis; the time series of the motion and joint-control tasks): arrays of more than one
 dimension become numbered columns, as above.
 
-CSV numbers are written with ``repr`` (17 significant digits), so reading them back gives the
-recorded float64 values exactly. Parquet is written too when ``pyarrow`` is importable (it is not
-a dependency).
+CSV numbers are written with :data:`CSV_DIGITS` = 9 significant digits (``format(x, ".9g")``:
+relative error below 5e-9, far below anything a plot or a metric resolves, half the size of
+``repr``'s 17 digits; ``nan``, ``inf`` as such); the metrics are computed from the recorded float64
+values in memory, never from the file. Parquet (float64, exact) is written on request
+(``write(..., parquet=True)``, ``invariance run --parquet``) and needs the ``parquet`` extra
+(``pip install 'invariance[parquet]'``: pyarrow); without it that request is an error, never a
+silent skip.
 
 Metrics (:meth:`Recorder.metrics`): each row stands for one step of duration dt (the median time
 increment unless given), so "time in state" = dt x (number of rows in that state).
@@ -47,7 +51,27 @@ from typing import Any, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import ExperimentError
+
 log = logging.getLogger(__name__)
+
+#: significant digits of the numbers in timeseries.csv
+CSV_DIGITS = 9
+_CSV_FORMAT = f".{CSV_DIGITS}g"
+PARQUET_HINT = "Parquet output needs pyarrow: pip install 'invariance[parquet]'"
+
+
+class ParquetUnavailableError(ExperimentError, ImportError):
+    """Parquet output was asked for but pyarrow (the ``parquet`` extra) is not installed."""
+
+
+def require_parquet() -> None:
+    """Raise :class:`ParquetUnavailableError` unless pyarrow is importable."""
+    try:
+        import pyarrow  # noqa: F401
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:
+        raise ParquetUnavailableError(PARQUET_HINT) from None
 
 
 def _is_number(x: Any) -> bool:
@@ -183,32 +207,30 @@ class Recorder:
     def _cell(self, v: Any, key: str) -> str:
         if v is None:
             return "" if key in self._text_columns else "nan"
-        return v if isinstance(v, str) else repr(float(v))
+        return v if isinstance(v, str) else format(float(v), _CSV_FORMAT)
 
-    def to_parquet(self, path: str | os.PathLike) -> Path | None:
-        """Write the time series as Parquet if pyarrow is importable; return None otherwise."""
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            log.info("pyarrow not installed: no Parquet output")
-            return None
+    def to_parquet(self, path: str | os.PathLike) -> Path:
+        """Write the time series as Parquet (float64 columns, text columns as strings); needs the
+        ``parquet`` extra (:class:`ParquetUnavailableError` otherwise)."""
+        require_parquet()
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
         arrays = self.arrays()
         table = pa.table({k: (v.astype(str) if v.dtype == object else v) for k, v in arrays.items()})
         pq.write_table(table, str(path))
         return Path(path)
 
     def write(self, out_dir: str | os.PathLike, metrics: Mapping[str, Any] | None = None,
-              **thresholds: Any) -> dict[str, Path]:
-        """Write timeseries.csv, timeseries.parquet (if possible) and metrics.json into out_dir.
+              parquet: bool = False, **thresholds: Any) -> dict[str, Path]:
+        """Write timeseries.csv, metrics.json and, with ``parquet``, timeseries.parquet into out_dir.
 
         metrics.json holds ``metrics`` if given, else :meth:`metrics` with ``thresholds``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = {"csv": self.to_csv(out / "timeseries.csv")}
-        pq = self.to_parquet(out / "timeseries.parquet")
-        if pq is not None:
-            paths["parquet"] = pq
+        if parquet:
+            paths["parquet"] = self.to_parquet(out / "timeseries.parquet")
         paths["metrics"] = out / "metrics.json"
         m = self.metrics(**thresholds) if metrics is None else plain(metrics)
         paths["metrics"].write_text(json.dumps(_json_safe(m), indent=2, sort_keys=True))

@@ -40,8 +40,11 @@ def baseline_file(for_writing: bool = False) -> Path:
         return shipped_configs() / "regression" / BASELINE_FILE
 
 
-def collect(experiments, out: Path, overrides: list[str], progress: Callable[[str], None] | None = None) -> dict:
-    """Run each experiment (with ``overrides``) into ``out``; the regression metrics per controller."""
+def collect(experiments, out: Path, overrides: list[str], progress: Callable[[str], None] | None = None,
+            step_progress: Callable[[str, int, int, float], None] | None = None) -> dict:
+    """Run each experiment (with ``overrides``) into ``out``; the regression metrics per controller.
+    ``progress(name)`` is called as each experiment starts, ``step_progress`` is each run's
+    ``progress`` (:meth:`sim.Experiment.run`)."""
     from .experiment import Experiment
 
     current: dict = {}
@@ -50,7 +53,7 @@ def collect(experiments, out: Path, overrides: list[str], progress: Callable[[st
     for name, exp in loaded.items():
         if progress:
             progress(name)
-        result = exp.run(out / name)
+        result = exp.run(out / name, progress=step_progress)
         current[name] = {label: {k: _num(m.get(k)) for k in METRICS + ("collision",)}
                          for label, m in result.metrics.items()}
     return current
@@ -83,37 +86,60 @@ def compare(current: dict, baseline: dict, rtol: float = 0.05, atol: float = 1e-
     return rows
 
 
-def plot(rows: list[dict], path: Path) -> Path:
-    """regression.png at ``path``: baseline vs current per metric, drifted bars in red."""
-    import matplotlib
+#: the unit and a readable name of each regression metric (the axis titles of regression.png)
+METRIC_LABELS = {"min_distance": "minimum distance [m]", "time_in_emergency": "time in emergency [s]",
+                 "max_V_r_max": "maximum V_r [1/m]", "joint_path_length": "joint path length [rad]"}
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def figure(rows: list[dict]):
+    """The figure of regression.png (a :class:`matplotlib.figure.Figure`): one column per metric
+    (its unit in the title), one row per experiment / controller named in full on the left,
+    baseline (grey) and current (blue; red where it drifted) bars side by side; a log axis where a
+    metric spans more than two decades (V_r reaches 1e11 at contact)."""
     import numpy as np
+    from matplotlib.figure import Figure
+
+    from .plots import spans_decades
 
     keys = [k for k in METRICS if any(r["metric"] == k for r in rows)]
-    fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.6 * len(keys)), squeeze=False)
-    for ax, key in zip(axes[:, 0], keys):
-        sel = [r for r in rows if r["metric"] == key]
-        x = np.arange(len(sel))
-        base = [np.nan if r["baseline"] is None else r["baseline"] for r in sel]
-        cur = [np.nan if r["current"] is None else r["current"] for r in sel]
-        ax.bar(x - 0.2, base, 0.4, label="baseline", color="lightgray", edgecolor="gray")
-        colors = ["tab:red" if r["drift"] else "tab:blue" for r in sel]
-        ax.bar(x + 0.2, cur, 0.4, label="current", color=colors)
-        ax.set_xticks(x, [f"{r['experiment']}\n{r['controller']}" for r in sel], fontsize=6, rotation=30, ha="right")
-        ax.set_ylabel(key, fontsize=8)
-        ax.grid(axis="y", alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    axes[0, 0].set_title("regression: baseline (grey) vs current (blue; red = drift)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    cases = list(dict.fromkeys((r["experiment"], r["controller"]) for r in rows if r["metric"] in keys))
+    fig = Figure(figsize=(3.0 * max(len(keys), 1) + 4.0, 0.32 * len(cases) + 1.6), layout="constrained")
+    axes = fig.subplots(1, max(len(keys), 1), sharey=True, squeeze=False)[0]
+    y = np.arange(len(cases))
+    for ax, key in zip(axes, keys):
+        by_case = {(r["experiment"], r["controller"]): r for r in rows if r["metric"] == key}
+        sel = [by_case.get(c) for c in cases]
+        base = np.array([np.nan if r is None or r["baseline"] is None else float(r["baseline"]) for r in sel])
+        cur = np.array([np.nan if r is None or r["current"] is None else float(r["current"]) for r in sel])
+        colors = ["tab:red" if r is not None and r["drift"] else "tab:blue" for r in sel]
+        if spans_decades([base, cur]):
+            ax.set_xscale("log")
+        ax.barh(y - 0.2, base, 0.4, label="baseline", color="lightgray", edgecolor="gray")
+        ax.barh(y + 0.2, cur, 0.4, label="current", color=colors)
+        if np.nanmin(np.concatenate([base, cur, [0.0]])) < 0:
+            ax.axvline(0.0, color="0.3", lw=0.8)
+        for yi, (b, c) in enumerate(zip(base, cur)):
+            if np.isnan(b) and np.isnan(c):
+                ax.text(0.02, yi, "n/a", transform=ax.get_yaxis_transform(), va="center", fontsize=7, color="0.4")
+        ax.set_title(METRIC_LABELS.get(key, key), fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+        ax.tick_params(axis="x", labelsize=8)
+    axes[0].set_yticks(y, [f"{e} / {c}" for e, c in cases], fontsize=8)
+    axes[0].invert_yaxis()
+    axes[0].legend(fontsize=8, loc="lower right")
+    fig.suptitle("regression: baseline (grey) vs current (blue; red = drift)", fontsize=10)
+    return fig
+
+
+def plot(rows: list[dict], path: Path) -> Path:
+    """regression.png at ``path`` (:func:`figure`)."""
+    figure(rows).savefig(path, dpi=100)
     return path
 
 
 def run_regression(out: Path, experiments=DEFAULT_EXPERIMENTS, overrides=None, update_baseline=False,
-                   baseline_path: Path | None = None, progress=None, rtol: float = 0.05) -> tuple[list[dict], Path]:
+                   baseline_path: Path | None = None, progress=None, rtol: float = 0.05,
+                   step_progress=None) -> tuple[list[dict], Path]:
     """Run, compare with the baseline (`baseline_path`, default :func:`baseline_file`) and plot;
     `update_baseline` writes the merged baseline (to `baseline_path`, default the writing target)."""
     from .run_output import output_lock
@@ -121,7 +147,7 @@ def run_regression(out: Path, experiments=DEFAULT_EXPERIMENTS, overrides=None, u
     read_path = baseline_path if baseline_path is not None else baseline_file()
     write_path = baseline_path if baseline_path is not None else baseline_file(for_writing=True)
     with output_lock(out):  # one regression into `out` at a time; each experiment's folder is atomic
-        current = collect(experiments, out, overrides or [], progress)
+        current = collect(experiments, out, overrides or [], progress, step_progress)
         baseline = json.loads(read_path.read_text()) if read_path.exists() else {}
         rows = compare(current, baseline, rtol=rtol)
         _write_atomic(out / "regression.json", json.dumps({"current": current, "baseline": baseline, "rows": rows},

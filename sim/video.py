@@ -46,8 +46,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-import pybullet as pb
 
+from .bullet import pb
 from .errors import ExperimentError
 
 if TYPE_CHECKING:

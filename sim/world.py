@@ -59,11 +59,11 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import ArrayLike
 
 from invariance.objects import ObjectState
 
+from .bullet import pb
 from .errors import ExperimentError
 from .objects import Box, SimObject, Sphere
 

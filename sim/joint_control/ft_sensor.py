@@ -13,8 +13,8 @@ the external wrench in world coordinates, (f, m) with m about the tool origin:
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 
+from ..bullet import pb
 from ..world import World
 
 

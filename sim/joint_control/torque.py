@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import pybullet as pb
 
+from ..bullet import pb
 from ..world import SimError, World
 
 
