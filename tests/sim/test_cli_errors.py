@@ -44,6 +44,18 @@ CASES = {
         "unknown experiment 'no_such_experiment'"),
     "regress out is a regular file": (lambda f, y, t: ["regress", "planar2_singular", "--out", str(f)],
                                       "exists and is not a directory"),
+    # misspelled names: the one "did you mean" helper (modules.suggestions) everywhere a name is looked up
+    "run misspelled experiment": (lambda f, y, t: ["run", "indy7_singular_aproach"],
+                                  "unknown experiment 'indy7_singular_aproach'; did you mean indy7_singular_approach"),
+    "assemble misspelled robot": (lambda f, y, t: ["assemble", "indy8"], "unknown robot 'indy8'; did you mean indy7?"),
+    "assemble robot in the wrong case": (lambda f, y, t: ["assemble", "Modman6"], "did you mean modman6"),
+    "assemble misspelled module": (lambda f, y, t: ["assemble", "Base-LargA-LinkA-Dummy"],
+                                   "unknown module name 'LargA'; did you mean LargeA"),
+    "indices misspelled robot": (lambda f, y, t: ["indices", "planar3"], "unknown robot 'planar3'; did you mean planar2?"),
+    "indices misspelled comparison": (lambda f, y, t: ["indices", "modman6", "--compare", "modman6_no_ofset"],
+                                      "did you mean modman6_no_offset"),
+    "regress misspelled experiment": (lambda f, y, t: ["regress", "planar2_singlar", "--out", str(t / "reg")],
+                                      "did you mean planar2_singular"),
 }
 
 

@@ -1,4 +1,4 @@
-"""Recorder: arrays, CSV and metrics.json hold exactly what was fed in."""
+"""Recorder: arrays and metrics.json hold exactly what was fed in, the CSV to 9 significant digits."""
 from __future__ import annotations
 
 import csv
@@ -7,7 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from sim.recorder import Recorder
+from sim.recorder import CSV_DIGITS, ParquetUnavailableError, Recorder
+
+
+def _nine(x: float) -> float:
+    """x as the CSV holds it: 9 significant digits."""
+    return float(format(float(x), ".9g"))
 
 
 def _fill(rec: Recorder, n: int = 50, seed: int = 0):
@@ -27,7 +32,7 @@ def _fill(rec: Recorder, n: int = 50, seed: int = 0):
     return fed
 
 
-def test_arrays_and_csv_round_trip_exactly(tmp_path):
+def test_arrays_exactly_and_csv_to_nine_significant_digits(tmp_path):
     rec = Recorder(dt=1e-3)
     fed = _fill(rec)
     a = rec.arrays()
@@ -41,13 +46,15 @@ def test_arrays_and_csv_round_trip_exactly(tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == len(fed)
     assert list(rows[0]) == rec.columns
+    assert CSV_DIGITS == 9
     for row, f in zip(rows, fed):
-        assert float(row["t"]) == f["t"]
-        assert [float(row[f"dq_{i}"]) for i in range(3)] == list(f["dq"])
-        assert float(row["d_ball"]) == f["d"]["ball"] and float(row["d_box"]) == f["d"]["box"]
-        assert [float(row[f"p_tip_{x}"]) for x in "xyz"] == list(f["p"]["tip"])
-        assert float(row["mu"]) == f["info"]["mu"]
-        assert float(row["control_time"]) == f["ct"]
+        assert float(row["t"]) == _nine(f["t"])
+        assert [float(row[f"dq_{i}"]) for i in range(3)] == [_nine(x) for x in f["dq"]]
+        assert float(row["d_ball"]) == _nine(f["d"]["ball"]) and float(row["d_box"]) == f["d"]["box"]  # inf too
+        assert [float(row[f"p_tip_{x}"]) for x in "xyz"] == [_nine(x) for x in f["p"]["tip"]]
+        assert float(row["mu"]) == pytest.approx(f["info"]["mu"], rel=5e-9, abs=0)
+        assert float(row["control_time"]) == _nine(f["ct"])
+        assert len(row["mu"].lstrip("-").replace(".", "").split("e")[0].lstrip("0")) <= 9  # no more digits
         assert row["state"] == f["info"]["state"]
         assert float(row["contact_ball"]) == float(f["d"]["ball"] <= 0)
 
@@ -103,7 +110,17 @@ def test_parquet_when_pyarrow_is_installed(tmp_path):
     _fill(rec, n=5)
     path = rec.to_parquet(tmp_path / "ts.parquet")
     table = pa.read_table(path)
-    np.testing.assert_array_equal(table.column("q_0").to_numpy(), rec.arrays()["q_0"])
+    np.testing.assert_array_equal(table.column("q_0").to_numpy(), rec.arrays()["q_0"])  # float64, exact
+    assert set(rec.write(tmp_path / "both", parquet=True)) == {"csv", "parquet", "metrics"}
+
+
+def test_parquet_only_on_request_and_a_clear_error_without_pyarrow(tmp_path, monkeypatch):
+    rec = Recorder()
+    _fill(rec, n=5)
+    assert set(rec.write(tmp_path / "default")) == {"csv", "metrics"}  # whatever is installed
+    monkeypatch.setitem(__import__("sys").modules, "pyarrow", None)  # import pyarrow -> ImportError
+    with pytest.raises(ParquetUnavailableError, match=r"pip install 'invariance\[parquet\]'"):
+        rec.write(tmp_path / "asked", parquet=True)
 
 
 def test_from_series_numbers_matrix_columns_and_writes_given_metrics(tmp_path):
@@ -115,6 +132,6 @@ def test_from_series_numbers_matrix_columns_and_writes_given_metrics(tmp_path):
     paths = rec.write(tmp_path, metrics={"score": np.float64(0.5), "bad": float("nan"), "flags": np.array([1, 2])})
     assert json.loads(paths["metrics"].read_text()) == {"score": 0.5, "bad": None, "flags": [1, 2]}
     rows = list(csv.reader(paths["csv"].open()))
-    assert rows[0] == rec.columns and [float(x) for x in rows[2]] == [t[1], q[1, 0], q[1, 1], t[1] ** 2, 0.0]
+    assert rows[0] == rec.columns and rows[2] == ["0.01", "0.666666667", "1", "0.0001", "0"]
     with pytest.raises(ValueError, match="different lengths"):
         Recorder.from_series({"t": t, "q": q[:3]})
