@@ -100,8 +100,9 @@ def reference_lines(ax: Axes, refs: Sequence[tuple[float, str, str, str, str]], 
             return float((np.log10(v) - np.log10(lo)) / (np.log10(hi) - np.log10(lo)))
         return float((v - lo) / (hi - lo))
 
-    fig = ax.get_figure()
-    height_in = fig.get_size_inches()[1] * ax.get_position().height if fig is not None else 3.0
+    fig = ax.figure
+    size = fig.get_size_inches() if isinstance(fig, Figure) else (0.0, 4.0)
+    height_in = size[1] * ax.get_position().height
     gap = 1.25 * fontsize / 72.0 / max(height_in, 0.5)  # one text line, in axes fraction
     placed = sorted(((frac(v), label, color) for v, label, color, _, _ in refs), key=lambda x: x[0])
     ys = [p[0] for p in placed]
@@ -149,10 +150,10 @@ def _shared(refs: list[tuple[str, float | None]], colors: dict[str, str], fmt: s
             unit: str = "") -> list:
     """One reference line per distinct value of ``refs`` ((controller label, value) pairs), labelled
     ``name value unit``: in the colour of its controller when only one of several has it, else grey."""
-    refs = [(label, v) for label, v in refs if v is not None and np.isfinite(v)]
+    given = [(label, float(v)) for label, v in refs if v is not None and np.isfinite(v)]
     out = []
-    for v in sorted({round(v, 12) for _, v in refs}):
-        owners = [label for label, w in refs if round(w, 12) == v]
+    for v in sorted({round(w, 12) for _, w in given}):
+        owners = [label for label, w in given if round(w, 12) == v]
         color = colors[owners[0]] if len(owners) == 1 and len(colors) > 1 else REF_COLOR
         out.append((v, f"{name} {format(v, fmt)}{unit}", color, ls, gid))
     return out

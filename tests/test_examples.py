@@ -71,5 +71,6 @@ def test_plot_a_time_series_fast(tmp_path):
 @pytest.mark.slow
 def test_plot_a_time_series(tmp_path):
     out = _run(tmp_path, "plot_a_time_series.py")
-    assert "repulsive only   3000 rows; closest -0.058 m" in out and "repulsive + PSD  3000 rows; closest +0.079 m" in out
+    assert "repulsive only   3000 rows; closest -0.058 m" in out
+    assert "repulsive + PSD  3000 rows; closest +0.079 m" in out
     assert (tmp_path / "distance.png").exists()

@@ -28,5 +28,6 @@ def test_robot_module_and_config_lookups_suggest():
         assemble("Base-SmalA-Dummy")
     with pytest.raises(KeyError, match=r"unknown module 'Torse'; did you mean Torso"):
         default_catalog().get("Torse")
-    with pytest.raises(ConfigNotFoundError, match=r"no robots file 'modman8.yaml'; did you mean modman[67], modman[67]\?"):
+    with pytest.raises(ConfigNotFoundError,
+                       match=r"no robots file 'modman8.yaml'; did you mean modman[67], modman[67]\?"):
         find_config("robots", "modman8")
