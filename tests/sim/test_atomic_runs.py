@@ -243,7 +243,7 @@ def test_ctrl_c_during_regress_is_one_line_and_exit_code_130(tmp_path, monkeypat
     assert main(["regress", NAME, "--set", "duration=0.05", "--out", str(reg)]) == 130
     err = capsys.readouterr().err
     assert "Traceback" not in err
-    assert err.splitlines() == [f"running {NAME} ...",
+    assert err.splitlines() == [f"[1/1] {NAME}",  # the progress line of the experiment (sim.progress)
                                 f"invariance regress: interrupted: partial output in {incomplete_dir(reg / NAME)}"]
     assert not (reg / NAME).exists() and not (reg / "regression.json").exists()
 
