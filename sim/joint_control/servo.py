@@ -24,11 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import pybullet as pb
 
 from invariance.control.joint.gains import tune_pid
 from invariance.control.joint.pid import JointPID, PIDGains
 
+from ..bullet import pb
 from ..world import SimError, World
 from .torque import TorqueDriver
 
