@@ -213,7 +213,7 @@ def assemble_codes(chains: list[list[ConnectionCode]], catalog: Catalog | None =
                 fixed = None if joint_for_link is not None else f"{label}_{m.joints[j].name}_inactive"
             link_idx[l] = len(links)
             links.append(LinkInfo(f"{label}_{lk.name}", parent_link, joint_for_link, fixed, a, offset, T_mod,
-                                  lk.mass, lk.com, lk.inertia, lk.collisions))
+                                  lk.mass, lk.com, lk.inertia, lk.collisions, lk.visuals, m.material))
             frames[f"{label}_{lk.name}"] = (a, offset)
         for p in m.ports:
             a = attach[p.link]

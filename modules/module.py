@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from . import lie
+from .appearance import module_material
 from .errors import ModuleDefinitionError
 from .module_schema import ModuleSpec
 from .yaml_lines import LocatedYaml
@@ -25,13 +26,16 @@ UNIT_TOLERANCE = 1e-6
 
 @dataclass(frozen=True)
 class Collision:
-    """A collision shape of a link: cylinder (along local z), box or sphere, posed in the module frame."""
+    """A shape of a link: cylinder (along local z), box or sphere, posed in the module frame. A link's
+    collision shapes are collided with and drawn; its visual-only shapes (``Link.visuals``) only
+    drawn, with ``material`` (a :mod:`modules.appearance` palette entry; None: the module's)."""
 
     shape: str  # cylinder (along local z) | box | sphere
     pose: np.ndarray  # 4x4 in the module frame
     radius: float | None = None
     length: float | None = None
     size: tuple[float, float, float] | None = None
+    material: str | None = None
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,7 @@ class Link:
     com: np.ndarray  # (3,) module frame
     inertia: np.ndarray  # (3, 3) about the COM, module-frame axes
     collisions: tuple[Collision, ...] = ()
+    visuals: tuple[Collision, ...] = ()  # drawn only (URDF <visual> without <collision>)
 
     @property
     def spatial_inertia(self) -> np.ndarray:
@@ -103,6 +108,7 @@ class Module:
     description: str = ""
     sources: dict | None = None
     path: str = "<memory>"
+    material: str = "link"  # the palette entry of its visuals (modules.appearance)
 
     @property
     def n_links(self) -> int:
@@ -216,14 +222,17 @@ def _build(spec: ModuleSpec, doc: LocatedYaml) -> Module:
         ixx, iyy, izz, ixy, iyz, ixz = l.inertia
         I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
         _check_inertia(doc, ("links", k, "inertia"), l.mass, I)
-        cols = []
-        for c_i, c in enumerate(l.collision):
-            need = {"cylinder": ("radius", "length"), "sphere": ("radius",), "box": ("size",)}[c.shape]
-            for field_name in need:
-                if getattr(c, field_name) is None:
-                    raise _fail(doc, ("links", k, "collision", c_i), f"a {c.shape} needs '{field_name}'")
-            cols.append(Collision(c.shape, lie.pose(c.xyz, np.radians(c.rpy_deg)), c.radius, c.length, c.size))
-        links.append(Link(l.name, float(l.mass), np.array(l.com, float), I, tuple(cols)))
+        shapes: dict[str, list[Collision]] = {"collision": [], "visual": []}
+        for key, specs in (("collision", l.collision), ("visual", l.visual)):
+            for c_i, c in enumerate(specs):
+                need = {"cylinder": ("radius", "length"), "sphere": ("radius",), "box": ("size",)}[c.shape]
+                for field_name in need:
+                    if getattr(c, field_name) is None:
+                        raise _fail(doc, ("links", k, key, c_i), f"a {c.shape} needs '{field_name}'")
+                shapes[key].append(Collision(c.shape, lie.pose(c.xyz, np.radians(c.rpy_deg)), c.radius, c.length,
+                                             c.size, getattr(c, "material", None)))
+        links.append(Link(l.name, float(l.mass), np.array(l.com, float), I, tuple(shapes["collision"]),
+                          tuple(shapes["visual"])))
 
     n_l, n_j = len(spec.links), len(spec.joints)
     X = np.array(spec.incidence, dtype=float) if n_j else np.zeros((n_l, 0))
@@ -315,6 +324,7 @@ def _build(spec: ModuleSpec, doc: LocatedYaml) -> Module:
             raise _fail(doc, ("tool", "link"), "tool must sit on a link of this module", spec.tool.link)
         tool_link = link_index[spec.tool.link]
         tool = lie.pose(spec.tool.xyz, np.radians(spec.tool.rpy_deg))
+    material = spec.material or module_material(spec.kind, spec.id)
     return Module(spec.name, spec.id, spec.kind, tuple(links), tuple(joints), tuple(ports), X, branches,
-                  tool, tool_link, spec.description, dict(spec.sources), doc.path)
+                  tool, tool_link, spec.description, dict(spec.sources), doc.path, material)
 

@@ -10,6 +10,7 @@ from typing import Annotated, Literal, Optional
 from annotated_types import Ge, Gt, Le
 from pydantic import BaseModel, ConfigDict, Field
 
+from .appearance import MaterialName
 from .quantities import (
     MAX_GEAR_RATIO,
     MAX_INERTIA,
@@ -47,6 +48,14 @@ class CollisionSpec(_Strict):
     rpy_deg: RpyDeg = (0.0, 0.0, 0.0)
 
 
+class VisualSpec(CollisionSpec):
+    """A visual-only shape of a link (drawn, never collided with: it closes gaps between the collision
+    shapes of neighbouring links); ``material`` a palette entry (:mod:`modules.appearance`), default
+    the module's."""
+
+    material: Optional[MaterialName] = None
+
+
 class LinkSpec(_Strict):
     """A link element: mass, centre of mass and inertia about the COM in module-frame axes."""
 
@@ -57,6 +66,7 @@ class LinkSpec(_Strict):
         default=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), description="[ixx, iyy, izz, ixy, iyz, ixz] (URDF order)"
     )
     collision: list[CollisionSpec] = Field(default_factory=list)
+    visual: list[VisualSpec] = Field(default_factory=list)  # drawn in addition to the collision shapes
 
 
 class JointSpec(_Strict):
@@ -110,6 +120,7 @@ class ModuleSpec(_Strict):
     name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
     id: Annotated[StrictInt, Ge(0), Le(999)]
     kind: Literal["base", "link", "joint", "end", "gripper", "torso"]
+    material: Optional[MaterialName] = None  # URDF material of its visuals; default from kind and id (appearance)
     description: str = ""
     sources: dict[str, str] = Field(default_factory=dict)
     links: list[LinkSpec] = Field(min_length=1)

@@ -46,6 +46,8 @@ class LinkInfo:
     com: np.ndarray  # in the link frame
     inertia: np.ndarray  # 3x3 about the COM, link-frame axes
     collisions: tuple[Collision, ...] = ()
+    visuals: tuple[Collision, ...] = ()  # drawn only: the URDF's <visual> without <collision>
+    material: str = "link"  # palette entry of its visuals (modules.appearance)
 
     @property
     def spatial_inertia(self) -> np.ndarray:

@@ -12,6 +12,7 @@ from annotated_types import Ge, Gt, Le
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from . import lie
+from .appearance import MaterialName
 from .config_paths import find_config, list_configs
 from .errors import ConfigNotFoundError, RobotConfigError
 from .module import UNIT_TOLERANCE, inertia_problem
@@ -93,13 +94,24 @@ class SerialCollision(_Strict):
         return self
 
 
+class SerialVisual(SerialCollision):
+    """A visual-only shape (drawn, never collided with), e.g. a joint housing that closes the gap
+    between two links' collision shapes; ``material`` a palette entry (default: the link's)."""
+
+    material: Optional[MaterialName] = None
+
+
 class SerialLink(_Strict):
-    """Inertial data of one link of a serial robot: mass, COM and inertia (ixx, iyy, izz, ixy, iyz, ixz)."""
+    """One link of a serial robot: mass, COM and inertia (ixx, iyy, izz, ixy, iyz, ixz), collision
+    shapes, visual-only shapes and the material of its visuals (:mod:`modules.appearance`; default
+    ``base`` for the base link, ``tool`` for the tool's link, else ``link``)."""
 
     mass: Mass
     com: Position3 = (0.0, 0.0, 0.0)
     inertia: tuple[InertiaEntry, InertiaEntry, InertiaEntry, InertiaEntry, InertiaEntry, InertiaEntry] = (0.0,) * 6
     collision: list[SerialCollision] = Field(default_factory=list)
+    visual: list[SerialVisual] = Field(default_factory=list)
+    material: Optional[MaterialName] = None
 
     @model_validator(mode="after")
     def _physical(self):

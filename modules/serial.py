@@ -17,7 +17,7 @@ def _inertia(values) -> np.ndarray:
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
 
 
-def _segment_cylinder(a, b, radius) -> Collision:
+def _segment_cylinder(a, b, radius, material: str | None = None) -> Collision:
     """A cylinder whose axis runs from point a to point b (link frame)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     d = b - a
@@ -28,7 +28,7 @@ def _segment_cylinder(a, b, radius) -> Collision:
     T = np.eye(4)
     T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     T[:3, 3] = 0.5 * (a + b)
-    return Collision("cylinder", T, radius=radius, length=length)
+    return Collision("cylinder", T, radius=radius, length=length, material=material)
 
 
 def _collisions(specs) -> tuple[Collision, ...]:
@@ -36,9 +36,10 @@ def _collisions(specs) -> tuple[Collision, ...]:
     for c in specs or ():
         c = c.model_dump(exclude_none=True) if hasattr(c, "model_dump") else c  # SerialCollision or dict
         if "segment" in c:
-            out.append(_segment_cylinder(c["segment"][0], c["segment"][1], c["radius"]))
+            out.append(_segment_cylinder(c["segment"][0], c["segment"][1], c["radius"], c.get("material")))
         elif c["shape"] == "sphere":
-            out.append(Collision("sphere", lie.translation(c.get("xyz", (0, 0, 0))), radius=c["radius"]))
+            out.append(Collision("sphere", lie.translation(c.get("xyz", (0, 0, 0))), radius=c["radius"],
+                                 material=c.get("material")))
         else:
             raise RobotConfigError(f"unsupported collision {c!r}: use {{segment: [a, b], radius}} or a sphere")
     return tuple(out)
@@ -80,8 +81,11 @@ def serial_robot(cfg, name: str, base_pose: np.ndarray | None = None) -> Robot:
         a = frame_of_link[lname]
         jidx = a if a >= 0 else None
         parent = -1 if a < 0 else index[cfg.joints[a].parent]
+        material = spec.material or ("base" if a < 0 else "tool" if cfg.tool is not None and cfg.tool.parent == lname
+                                     else "link")
         info = LinkInfo(lname, parent, jidx, None, a, np.eye(4), link_home[lname], float(spec.mass),
-                        np.asarray(spec.com, float), _inertia(spec.inertia), _collisions(spec.collision))
+                        np.asarray(spec.com, float), _inertia(spec.inertia), _collisions(spec.collision),
+                        _collisions(spec.visual), material)
         index[lname] = len(links)
         links.append(info)
         if a < 0:

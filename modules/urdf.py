@@ -2,6 +2,12 @@
 collision shapes; active joints become revolute/prismatic joints, inactive joints and port
 connections fixed joints).
 
+Every collision shape is also a ``<visual>``; a link's visual-only shapes (``visual:`` in the module
+or robot file: joint housings, flanges that close the gaps between neighbouring links' collision
+shapes) are a ``<visual>`` only, so collision geometry, distances and metrics do not depend on
+them. Each visual carries its ``<material>`` (name and colour, :mod:`modules.appearance`: one per
+module type). :func:`urdf_visuals` reads the visuals of a URDF back (the replay draws them).
+
 URDF rotates a joint about an axis through its child link's origin, so the URDF frame of a link
 moved directly by an active joint is its module frame shifted to p = ω × v, the point of the axis
 closest to the module origin (:func:`urdf_link_frame_offsets`); other URDF link frames are the module
@@ -10,11 +16,13 @@ Pinocchio ``armature``) and are written to the file only as comments.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from . import lie
+from .appearance import rgba
 from .pinocchio_model import axis_point
 
 
@@ -38,6 +46,12 @@ def _geometry(c) -> str:
     if c.shape == "sphere":
         return f'<sphere radius="{c.radius:.12g}"/>'
     return '<box size="{}"/>'.format(" ".join(f"{v:.12g}" for v in c.size))
+
+
+def _visual(T: np.ndarray, c, material: str) -> list[str]:
+    color = " ".join(f"{v:.6g}" for v in rgba(material))
+    return ["    <visual>", f"      {_origin(T)}", f"      <geometry>{_geometry(c)}</geometry>",
+            f'      <material name="{material}"><color rgba="{color}"/></material>', "    </visual>"]
 
 
 def robot_to_urdf(robot) -> str:
@@ -66,9 +80,11 @@ def robot_to_urdf(robot) -> str:
                       '      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>', "    </inertial>"]
         for c in link.collisions:
             T = lie.translation(-p) @ c.pose
-            for tag in ("visual", "collision"):
-                lines += [f"    <{tag}>", f"      {_origin(T)}", f"      <geometry>{_geometry(c)}</geometry>",
-                          f"    </{tag}>"]
+            lines += _visual(T, c, link.material)
+            lines += ["    <collision>", f"      {_origin(T)}", f"      <geometry>{_geometry(c)}</geometry>",
+                      "    </collision>"]
+        for v in link.visuals:  # drawn only: they close the gaps between the collision shapes
+            lines += _visual(lie.translation(-p) @ v.pose, v, v.material or link.material)
         lines.append("  </link>")
     for k, link in enumerate(robot.links):
         if link.parent < 0:
@@ -104,3 +120,60 @@ def robot_to_urdf(robot) -> str:
                   f"    {_origin(T)}", "  </joint>"]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class UrdfVisual:
+    """One ``<visual>`` of a URDF link: its shape, pose in the link frame and colour."""
+
+    link: str
+    shape: str  # cylinder (along local z) | box | sphere | mesh
+    origin: np.ndarray  # 4x4 in the link's URDF frame
+    size: tuple[float, ...]  # cylinder (radius, length); sphere (radius,); box (x, y, z); mesh: scale
+    rgba: tuple[float, float, float, float]
+    material: str | None = None
+
+
+def urdf_visuals(text: str) -> list[UrdfVisual]:
+    """The visuals of a URDF (any URDF: global and inline materials; a visual without a colour is
+    grey), in file order."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    colors = {m.get("name"): _rgba(m) for m in root.findall("material")}
+    out = []
+    for link in root.findall("link"):
+        for vis in link.findall("visual"):
+            geom = vis.find("geometry")
+            if geom is None or len(geom) == 0:
+                continue
+            g = geom[0]
+            if g.tag == "cylinder":
+                size: tuple[float, ...] = (float(g.get("radius", 0)), float(g.get("length", 0)))
+            elif g.tag == "sphere":
+                size = (float(g.get("radius", 0)),)
+            elif g.tag == "box":
+                size = tuple(float(x) for x in g.get("size", "0 0 0").split())
+            else:
+                size = tuple(float(x) for x in g.get("scale", "1 1 1").split())
+            mat = vis.find("material")
+            name = mat.get("name") if mat is not None else None
+            color = _rgba(mat) if mat is not None else None
+            if color is None:
+                color = colors.get(name) or DEFAULT_RGBA
+            origin = vis.find("origin")
+            xyz = [float(x) for x in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+            rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            out.append(UrdfVisual(link.get("name", ""), g.tag, lie.pose(xyz, rpy), size, color, name))
+    return out
+
+
+DEFAULT_RGBA = (0.7, 0.7, 0.7, 1.0)
+
+
+def _rgba(material) -> tuple[float, float, float, float] | None:
+    c = material.find("color")
+    if c is None or c.get("rgba") is None:
+        return None
+    v = [float(x) for x in c.get("rgba").split()]
+    return (v[0], v[1], v[2], v[3] if len(v) > 3 else 1.0)

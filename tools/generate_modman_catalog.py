@@ -56,14 +56,15 @@ def box_inertia(m, sx, sy, sz):
 RPY_ALONG = {"x": [0.0, 90.0, 0.0], "y": [-90.0, 0.0, 0.0], "z": [0.0, 0.0, 0.0]}
 
 
-def link(name, mass, com, inertia, collisions, note):
+def link(name, mass, com, inertia, collisions, note, visuals=(), visual_note=""):
     lines = [f"  - name: {name}  # {note}", f"    mass: {fmt(mass)}", f"    com: {fmt(com)}",
              f"    inertia: {fmt(inertia)}  # [ixx, iyy, izz, ixy, iyz, ixz] about the COM"]
-    if collisions:
-        lines.append("    collision:")
-        for c in collisions:
-            lines.append("      - {" + ", ".join(f"{k}: {fmt(v) if not isinstance(v, str) else v}"
-                                           for k, v in c.items()) + "}")
+    for key, shapes, comment in (("collision", collisions, ""), ("visual", visuals, visual_note)):
+        if shapes:
+            lines.append(f"    {key}:" + (f"  # {comment}" if comment else ""))
+            for c in shapes:
+                lines.append("      - {" + ", ".join(f"{k}: {fmt(v) if not isinstance(v, str) else v}"
+                                               for k, v in c.items()) + "}")
     return lines
 
 
@@ -199,7 +200,9 @@ def main() -> None:
                                                               "role": "section 2.2.2, Fig. 2.8c"})
     lines.append("links:")
     lines += link("l0", 7.0, [0, 0, 0.2], box_inertia(7.0, 0.24, 0.34, 0.40),
-                  [dict(shape="box", size=[0.24, 0.30, 0.40], xyz=[0, 0, 0.2], rpy_deg=[0, 0, 0])], "torso shell")
+                  [dict(shape="box", size=[0.24, 0.30, 0.40], xyz=[0, 0, 0.2], rpy_deg=[0, 0, 0])], "torso shell",
+                  [cyl(0.065, 0.03, [0, side * 0.155, 0.32], "y") for side in (1, -1)],
+                  "shoulder flanges, drawn only: they close the 2 cm between the shell and the shoulder ports")
     lines += ["joints: []", "ports:"]
     lines += port("p0", "l0", [0, 0, 0], [180, 0, 0], "input: normal -z")
     lines += port("p1", "l0", [0, 0.17, 0.32], [-90, 0, 0], "left shoulder: normal +y")

@@ -15,6 +15,9 @@ links:
     inertia: [0.1607666667, 0.1269333333, 0.1010333333, 0.0, 0.0, 0.0]  # [ixx, iyy, izz, ixy, iyz, ixz] about the COM
     collision:
       - {shape: box, size: [0.24, 0.3, 0.4], xyz: [0.0, 0.0, 0.2], rpy_deg: [0.0, 0.0, 0.0]}
+    visual:  # shoulder flanges, drawn only: they close the 2 cm between the shell and the shoulder ports
+      - {shape: cylinder, radius: 0.065, length: 0.03, xyz: [0.0, 0.155, 0.32], rpy_deg: [-90, 0.0, 0.0]}
+      - {shape: cylinder, radius: 0.065, length: 0.03, xyz: [0.0, -0.155, 0.32], rpy_deg: [-90, 0.0, 0.0]}
 joints: []
 ports:
   - {name: p0, link: l0, xyz: [0.0, 0.0, 0.0], rpy_deg: [180, 0.0, 0.0]}  # input: normal -z
