@@ -3,7 +3,8 @@
     invariance assemble CHAIN_OR_ROBOT_NAME [--urdf PATH] [--json]
     invariance indices ROBOT [--samples N] [--json]
     invariance run [CONFIG.yaml | NAME] [--out DIR] [--set key=value ...] [--no-plots] [--quiet]
-                   [--video | --gif] [--fps N] [--resolution WxH]
+                   [--video | --gif] [--fps N] [--resolution WxH] [--replay]
+    invariance replay RUN_DIR [--out FILE.html] [--fps N]
     invariance regress [EXPERIMENT ...] [--update-baseline]
     invariance list robots|modules|experiments
     invariance --version
@@ -103,6 +104,10 @@ def cmd_run(args) -> int:
         from .video import check_options
 
         check_options(args.video, args.fps, args.resolution)
+    if args.replay and exp.kind != "safety":
+        from .replay import ReplayError
+
+        raise ReplayError(f"--replay: replays are made of safety experiments, not of kind {exp.kind!r}")
     out = Path(args.out) if args.out else Path("runs") / slug(exp.path.stem)
     check_output_dir(out)  # before the first line, so that a bad or busy --out is the one line printed
     ensure_unlocked(out)
@@ -118,7 +123,7 @@ def cmd_run(args) -> int:
 
     print(f"experiment {exp.path} ({exp.kind}) -> {out}", file=sys.stderr)
     result = exp.run(out, plots=not args.no_plots, progress=progress, video=args.video, fps=args.fps,
-                     resolution=args.resolution)
+                     resolution=args.resolution, replay=args.replay)
     if result.kind == "safety":
         print(f"{'controller':<32} {'min dist [m]':>12} {'collision':>9} {'max V_r':>8} {'t danger':>8} "
               f"{'t emerg':>8} {'step mean/p99 [µs]':>19}")
@@ -161,6 +166,19 @@ def cmd_regress(args) -> int:
         print("baseline updated")
         return 0
     return 1 if drift else 0
+
+
+def cmd_replay(args) -> int:
+    """``invariance replay``: write a run directory's replay page (one self-contained HTML file)."""
+    import time
+
+    from .replay import write_replay
+
+    t0 = time.perf_counter()
+    out = write_replay(args.run_dir, args.out, args.fps)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB) in {time.perf_counter() - t0:.1f} s: "
+          "open it in a browser (it needs no network)")
+    return 0
 
 
 def _version() -> str:
@@ -236,7 +254,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gif", action="store_const", const="gif", dest="video", help="the same as a GIF (run.gif)")
     p.add_argument("--fps", type=float, default=30.0, help="video frames per second (default 30)")
     p.add_argument("--resolution", default="640x480", metavar="WxH", help="video size (default 640x480)")
+    p.add_argument("--replay", action="store_true",
+                   help="also write DIR/replay.html: the run in the browser, one offline file (sim.replay)")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("replay", parents=[common],
+                       help="write one self-contained HTML page that replays a run directory in the browser")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a directory written by `invariance run` (safety experiments)")
+    p.add_argument("--out", metavar="FILE", help="the page to write (default RUN_DIR/replay.html)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of recorded time (default 30)")
+    p.set_defaults(func=cmd_replay)
     p = sub.add_parser("regress", parents=[common],
                        help="run experiments and compare their metrics with the stored baseline")
     p.add_argument("experiments", nargs="*", help="experiment names (default: a fast representative set)")

@@ -18,6 +18,7 @@ safety experiment: its controllers; a task: one run, labelled by its kind). ``ru
     DIR/<slug>/metrics.json         the label's metrics
     DIR/*.png                       with plots=True (sim.plots)
     DIR/<slug>/run.mp4|gif          with video="mp4"|"gif" (safety: sim.video, replayed after the run)
+    DIR/replay.html                 with replay=True (safety: sim.replay, the run in the browser)
     DIR/<robot>.urdf                safety experiments: the URDF export PyBullet loaded
     DIR/run.json                    {"status": "complete", start and end time, argv, version, ...}
 
@@ -83,12 +84,14 @@ class Experiment:
 
     def run(self, out: str | Path | None = None, plots: bool = False,
             progress: Progress | None = None, video: str | None = None, fps: float = 30.0,
-            resolution: str | tuple[int, int] = (640, 480)) -> ExperimentResult:
-        """Simulate; write the files into ``out`` only if given (``plots`` and ``video`` need ``out``).
+            resolution: str | tuple[int, int] = (640, 480), replay: bool = False) -> ExperimentResult:
+        """Simulate; write the files into ``out`` only if given (``plots``, ``video`` and ``replay`` need ``out``).
 
         ``video="mp4"|"gif"`` also renders each controller's recorded run to ``<slug>/run.<video>``
         at ``fps`` frames per second and ``resolution`` (``"WxH"`` or a pair), see :mod:`sim.video`
-        (safety experiments only; the options are checked before the simulation).
+        (safety experiments only; the options are checked before the simulation). ``replay=True``
+        also writes ``replay.html``, the run in the browser at ``fps`` frames per second
+        (:mod:`sim.replay`; safety experiments only).
 
         With ``out`` the run is atomic (:mod:`sim.run_output`): the files go into a partial folder
         beside ``out`` that replaces ``out`` only once complete; a second run into ``out`` meanwhile
@@ -104,6 +107,15 @@ class Experiment:
                 raise VideoError("a video is written as a file: give out (a directory)")
             if self.kind != "safety":
                 raise VideoError(f"videos are made of safety experiments, not of kind {self.kind!r}")
+        if replay:
+            from .replay import ReplayError
+
+            if out is None:
+                raise ReplayError("a replay is written as a file: give out (a directory)")
+            if self.kind != "safety":
+                raise ReplayError(f"replays are made of safety experiments, not of kind {self.kind!r}")
+            if not (isinstance(fps, (int, float)) and fps > 0 and fps < float("inf")):
+                raise ReplayError(f"fps={fps!r}: must be a positive number")
         if out is None:
             return self._simulate(None, progress)
         from .run_output import RUN_FILE, atomic_output
@@ -121,6 +133,11 @@ class Experiment:
                 from .video import render_videos
 
                 result.files += render_videos(result, partial, video, fps, resolution)
+            if replay:
+                from .recorded_run import RecordedRun
+                from .replay import FILE_NAME, write_replay
+
+                result.files.append(write_replay(RecordedRun.from_result(result), partial / FILE_NAME, fps))
         result.out = out
         result.files = [out / p.relative_to(partial) for p in result.files] + [out / RUN_FILE]
         return result

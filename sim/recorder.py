@@ -138,6 +138,37 @@ class Recorder:
         row.update(extra)
         self._append(row)
 
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike, dt: float | None = None) -> "Recorder":
+        """The rows of a time-series CSV as :meth:`to_csv` writes it: a column whose every cell is a
+        number (``nan``, ``inf`` included) is numeric, any other a text column ("" = empty)."""
+        path = Path(path)
+        with path.open(newline="") as f:
+            reader = csv.reader(f)
+            try:
+                header = next(reader)
+            except StopIteration:
+                raise ValueError(f"{path}: empty file, expected a header line") from None
+            cells = list(reader)
+        for i, line in enumerate(cells, start=2):
+            if len(line) != len(header):
+                raise ValueError(f"{path}:{i}: {len(line)} cells, the header has {len(header)}")
+        columns: list[list[Any]] = [list(c) for c in zip(*cells)] if cells else [[] for _ in header]
+        for j, col in enumerate(columns):
+            try:
+                columns[j] = [float(x) for x in col]
+            except ValueError:
+                pass  # a text column
+        rec = cls(dt)
+        for i in range(len(cells)):
+            rec._append({k: col[i] for k, col in zip(header, columns)
+                         if not (isinstance(col[i], str) and col[i] == "")})
+        for k, col in zip(header, columns):
+            rec._columns.setdefault(k, None)
+            if col and isinstance(col[0], str):
+                rec._text_columns.add(k)
+        return rec
+
     def _append(self, row: dict[str, Any]) -> None:
         for k, v in row.items():
             self._columns.setdefault(k, None)

@@ -49,6 +49,9 @@ import numpy as np
 import pybullet as pb
 
 from .errors import ExperimentError
+from .recorded_run import RecordedRun, Replayer, RunDirError, danger_distance, frame_indices, frame_step
+
+__all__ = ["danger_distance", "frame_indices", "frame_step", "render_frames", "render_videos", "write_video"]
 
 if TYPE_CHECKING:
     from .experiment_config import ControllerSpec, ExperimentSpec
@@ -105,27 +108,6 @@ def check_options(fmt: str, fps: float, resolution: str | Sequence[int]) -> tupl
     return w, h
 
 
-def frame_step(dt: float, fps: float) -> int:
-    """Rows per frame: round(1/(fps·dt)), at least 1."""
-    return max(1, int(round(1.0 / (fps * dt))))
-
-
-def frame_indices(n_rows: int, dt: float, fps: float) -> np.ndarray:
-    """The rows rendered: 0, k, 2k, ... < n_rows (:func:`frame_step`)."""
-    return np.arange(0, n_rows, frame_step(dt, fps))
-
-
-def danger_distance(c: "ControllerSpec", object_radius: float) -> float | None:
-    """Centre distance object-control point below which the controller ``c`` is in danger (or None)."""
-    if c.type == "hierarchical":
-        return 1.0 / c.v_danger
-    if c.type == "velocity_damper":
-        return object_radius + c.velocity_damper.d_i
-    if c.type == "distance_cbf":
-        return object_radius + c.distance_cbf.d_safe
-    return None
-
-
 # ---------------------------------------------------------------------------- camera
 @dataclass(frozen=True)
 class Camera:
@@ -135,6 +117,9 @@ class Camera:
     height: int
     view: tuple
     projection: tuple
+    eye: tuple = (0.0, 0.0, 0.0)  # world position of the camera
+    target: tuple = (0.0, 0.0, 0.0)  # the point it looks at
+    up: tuple = (0.0, 0.0, 1.0)
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3) -> pixel coordinates (N, 2) (x right, y down); NaN behind the camera."""
@@ -149,15 +134,10 @@ class Camera:
         return px
 
 
-def robot_reach(link_positions: np.ndarray) -> float:
-    """Sum of the distances between consecutive link frames (an upper bound of a serial arm's reach)."""
-    p = np.asarray(link_positions, float)
-    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) if len(p) > 1 else 0.0
-
-
 def frame_camera(points: np.ndarray, base: np.ndarray, base_rotation: np.ndarray, reach: float,
-                 width: int, height: int) -> Camera:
-    """The fixed oblique camera of the module docstring, framing ``points`` (N, 3) and the base."""
+                 width: int, height: int, fill: float = FILL) -> Camera:
+    """The fixed oblique camera of the module docstring, framing ``points`` (N, 3) and the base so
+    that their image fills ``fill`` of the narrower side."""
     pts = np.vstack([np.asarray(points, float).reshape(-1, 3), np.asarray(base, float)[None]])
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -171,7 +151,7 @@ def frame_camera(points: np.ndarray, base: np.ndarray, base_rotation: np.ndarray
     half = min(fov / 2, math.atan(math.tan(fov / 2) * width / height))  # the narrower half-angle
     dist = 1.05 * radius / math.sin(half)
     cam = _look(target, direction, up, dist, radius, width, height)
-    for _ in range(2):  # centre the points' image and let it fill FILL of the narrower side
+    for _ in range(2):  # centre the points' image and let it fill `fill` of the narrower side
         px = cam.project(pts)
         if not np.all(np.isfinite(px)):
             break
@@ -183,7 +163,7 @@ def frame_camera(points: np.ndarray, base: np.ndarray, base_rotation: np.ndarray
         cam_up = np.cross(right, -direction)
         t = dist * math.tan(fov / 2)
         target = target + mid[0] * t * width / height * right + mid[1] * t * cam_up
-        dist = max(dist * span / FILL, 1.05 * radius)
+        dist = max(dist * span / fill, 1.05 * radius)
         cam = _look(target, direction, up, dist, radius, width, height)
     return cam
 
@@ -192,7 +172,8 @@ def _look(target, direction, up, dist, radius, width, height) -> Camera:
     eye = target + dist * direction
     view = pb.computeViewMatrix(eye.tolist(), target.tolist(), up.tolist())
     proj = pb.computeProjectionMatrixFOV(FOV_DEG, width / height, max(0.01, dist - 3 * radius), dist + 3 * radius)
-    return Camera(width, height, tuple(view), tuple(proj))
+    return Camera(width, height, tuple(view), tuple(proj), tuple(eye.tolist()), tuple(np.asarray(target).tolist()),
+                  tuple(np.asarray(up).tolist()))
 
 
 # ---------------------------------------------------------------------------- rendering
@@ -233,80 +214,35 @@ def render_frames(spec: "ExperimentSpec", urdf: str | Path, recorder: "Recorder"
                   fps: float = DEFAULT_FPS, resolution: Sequence[int] = DEFAULT_RESOLUTION,
                   rows: Sequence[int] | None = None):
     """Yield the frames (H, W, 3) uint8 of one recorded run (every k-th row, or ``rows``)."""
-    from invariance.measures.control_points import ControlPoint, ControlPointSet
-    from modules import assemble, lie
-
-    from .measurements import Measurer
-    from .runner import _build_objects, _q0
-    from .world import World
-
     width, height = parse_resolution(resolution)
-    base = lie.pose(spec.base_xyz, np.radians(spec.base_rpy_deg))
-    robot = assemble(spec.robot, base_pose=base)
-    model = robot.to_pinocchio()
-    points = {p.name: ControlPoint(frame=p.frame, link=p.link, offset=p.offset, name=p.name)
-              for p in spec.control_points}
-    cps = ControlPointSet(model, list(points.values()))
-    q0 = _q0(spec, robot.dof)
-    objects, _ = _build_objects(spec, model, points, q0)
-    Q = recorder.matrix("q")
-    a = recorder.arrays()
-    n = len(Q)
-    idx = frame_indices(n, recorder.dt or spec.dt, fps) if rows is None else np.asarray(rows, int)
-    obj_pos = {o.name: np.stack([a[f"o_{o.name}_{x}"] for x in "xyz"], axis=1) for o in objects}
-    quat = lie.quaternion_from_matrix(base[:3, :3])
-    with World(urdf, base_position=base[:3, 3].tolist(), base_orientation=list(quat), dt=spec.dt,
-               q0=(Q[0] if n else q0).tolist()) as world:
-        c = world.client
-        for o in objects:
-            world.add_object(o)
+    with Replayer(spec, urdf, recorder, controller) as rp:
+        c = rp.world.client
+        idx = rp.frame_rows(fps) if rows is None else np.asarray(rows, int)
         dangers = []
-        for o in objects:
-            r = danger_distance(controller, o.radius)
+        for o in rp.objects:
+            r = rp.danger[o.name]
             if r is not None and r > 0:
                 vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=r, rgbaColor=[*DANGER_RGBA, 1.0], physicsClientId=c)
-                dangers.append((o.name, r, pb.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis,
-                                                              basePosition=list(_FAR), physicsClientId=c)))
-        measurer = Measurer(world, max_distance=spec.max_distance)
+                dangers.append((o.name, pb.createMultiBody(baseMass=0.0, baseVisualShapeIndex=vis,
+                                                           basePosition=list(_FAR), physicsClientId=c)))
         # the camera: fixed for the run, framing the links over the run and the object path
-        sample = idx[:: max(1, len(idx) // 20)]
-        link_pts = []
-        for k in sample:
-            world.reset(Q[k].tolist())
-            link_pts.append(world.link_poses(world.link_names)[0])
-        world.reset(q0.tolist())
-        reach = robot_reach(world.link_poses(world.link_names)[0])
-        path = [p[np.all(np.isfinite(p), axis=1)] for p in obj_pos.values()]
-        extra = [p + s * o.radius for p, o in zip(path, objects) for s in (-1, 1)]
-        cloud = np.vstack(link_pts + path + extra) if (link_pts or path) else np.zeros((0, 3))
-        cam = frame_camera(cloud, base[:3, 3], base[:3, :3], reach, width, height)
+        cloud, reach = rp.sweep(idx)
+        cam = frame_camera(cloud, rp.base[:3, 3], rp.base[:3, :3], reach, width, height)
         for k in idx:
-            world.reset(Q[k].tolist())
-            for o in objects:
-                pb.resetBasePositionAndOrientation(world.body_id(o.name), obj_pos[o.name][k].tolist(),
-                                                   list(o.orientation), physicsClientId=c)
-            for _, _, body in dangers:
+            f = rp.frame(k)
+            for _, body in dangers:
                 pb.resetBasePositionAndOrientation(body, list(_FAR), [0, 0, 0, 1], physicsClientId=c)
             img = _render(c, cam)
             if dangers:
-                for name, _, body in dangers:
-                    pb.resetBasePositionAndOrientation(body, obj_pos[name][k].tolist(), [0, 0, 0, 1],
-                                                       physicsClientId=c)
+                for name, body in dangers:
+                    pb.resetBasePositionAndOrientation(body, f.objects[name].tolist(), [0, 0, 0, 1], physicsClientId=c)
                 shown = _render(c, cam)
                 img = np.round((1 - DANGER_ALPHA) * img + DANGER_ALPHA * shown).astype(np.uint8)
-            cp = cps.kinematics(Q[k]).positions
-            bad = np.zeros(len(cp), bool)
-            for name, r, _ in dangers:
-                bad |= np.linalg.norm(cp - obj_pos[name][k], axis=1) < r
-            lines, dmin = [], np.inf
-            for o in objects:
-                d = measurer.distance(o.name)
-                dmin = min(dmin, d.distance)
-                if np.isfinite(d.distance):
-                    lines.append((d.on_robot, d.on_object))
-            t = a["t"][k]
+            lines = [(d.on_robot, d.on_object) for d in f.distances.values() if np.isfinite(d.distance)]
+            dmin = f.min_distance
             dtext = f"{dmin:.3f} m" if np.isfinite(dmin) else "-"
-            yield _draw_overlay(img, cam, cp, bad, lines, f"{controller.label}   t = {t:5.2f} s   d = {dtext}")
+            yield _draw_overlay(img, cam, f.points, f.in_danger, lines,
+                                f"{controller.label}   t = {f.t:5.2f} s   d = {dtext}")
 
 
 def write_video(frames, path: str | Path, fmt: str, fps: float) -> Path:
@@ -335,17 +271,15 @@ def render_videos(result: "ExperimentResult", out: str | Path, fmt: str = "mp4",
     from .experiment_files import slug
 
     size = check_options(fmt, fps, resolution)
-    if result.kind != "safety":
-        raise VideoError(f"videos are made of safety experiments, not of kind {result.kind!r}")
+    try:
+        run = RecordedRun.from_result(result)
+    except RunDirError as exc:
+        raise VideoError(str(exc)) from None
     out = Path(out)
-    spec = result.spec
-    urdf = next((p for p in result.files if Path(p).suffix == ".urdf"), None)
-    if urdf is None:
-        raise VideoError("the run's URDF export is not among its files (run with out=DIR)")
     written = []
-    for c in spec.controller_specs():  # type: ignore[union-attr]
+    for c in run.controllers:
         folder = out / slug(c.label)
         folder.mkdir(parents=True, exist_ok=True)
-        frames = render_frames(spec, urdf, result.recorders[c.label], c, fps, size)  # type: ignore[arg-type]
+        frames = render_frames(run.spec, run.urdf, run.recorders[c.label], c, fps, size)
         written.append(write_video(frames, folder / f"run.{fmt}", fmt, fps))
     return written
