@@ -267,8 +267,8 @@ def _material(rgba, depth_write: bool = True, on_top: bool = False) -> dict:
 
 def _set_object(path: str, geometry: dict, material: dict, matrix: np.ndarray) -> dict:
     gid, mid, oid = f"{path}#geometry", f"{path}#material", f"{path}#object"
-    obj = {"uuid": oid, "type": "Mesh", "geometry": gid, "material": mid,
-           "matrix": [round(float(x), 9) for x in np.asarray(matrix, float).T.reshape(-1)]}
+    obj: dict[str, Any] = {"uuid": oid, "type": "Mesh", "geometry": gid, "material": mid,
+                           "matrix": [round(float(x), 9) for x in np.asarray(matrix, float).T.reshape(-1)]}
     if material.get("depthTest") is False:
         obj["renderOrder"] = 10
     return {"type": "set_object", "path": path,
@@ -327,10 +327,10 @@ def _y_to(d: np.ndarray) -> np.ndarray:
     return np.column_stack([x, d, np.cross(x, d)])
 
 
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
+def _quat_matrix(q) -> np.ndarray:
     from .world import quat_to_matrix
 
-    return quat_to_matrix(q)
+    return quat_to_matrix([float(x) for x in q])
 
 
 def _color(c, index: int) -> str:
