@@ -5,8 +5,10 @@
     └── ExperimentError                       sim/ (this module)
         ├── ExperimentConfigError (ValueError)    sim.experiment_config: an invalid experiment file
         ├── SimError (ValueError)                 sim.world: an invalid simulation set-up or command
-        └── OutputDirError (ValueError)           sim.run_output: an --out that is a file, foreign, or not movable
-            └── OutputLockedError                     another run is writing the same folder
+        ├── OutputDirError (ValueError)           sim.run_output: an --out that is a file, foreign, or not movable
+        │   └── OutputLockedError                     another run is writing the same folder
+        ├── RunDirError (ValueError)              sim.recorded_run: a run directory that cannot be read back
+        └── ReplayError (ValueError)              sim.replay: a bad replay option, a run without a replay
 
 The concrete classes stay beside the code that raises them.
 """

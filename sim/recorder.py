@@ -160,13 +160,13 @@ class Recorder:
             except ValueError:
                 pass  # a text column
         rec = cls(dt)
-        for i in range(len(cells)):
-            rec._append({k: col[i] for k, col in zip(header, columns)
-                         if not (isinstance(col[i], str) and col[i] == "")})
-        for k, col in zip(header, columns):
+        for k, col in zip(header, columns):  # the file's column order, whatever the first row holds
             rec._columns.setdefault(k, None)
             if col and isinstance(col[0], str):
                 rec._text_columns.add(k)
+        for i in range(len(cells)):
+            rec._append({k: col[i] for k, col in zip(header, columns)
+                         if not (isinstance(col[i], str) and col[i] == "")})
         return rec
 
     def _append(self, row: dict[str, Any]) -> None:

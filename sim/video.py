@@ -3,14 +3,16 @@
 ``invariance run ... --video`` (MP4) or ``--gif`` writes ``DIR/<controller slug>/run.mp4|gif`` per
 controller (:meth:`sim.experiment.Experiment.run` with ``video="mp4"|"gif"``). The video is made
 *after* the run from what was recorded, so the controller's timing is unaffected: a fresh
-:class:`~sim.world.World` (PyBullet ``DIRECT``, no display) loads the same URDF and objects, and
+:class:`~sim.world.World` (PyBullet ``DIRECT``, no display) loads the same URDF and objects
+(:class:`sim.recorded_run.Replayer`, which the browser replay ``sim.replay`` shares), and
 for every k-th row of the time series (k = round(1 / (fps·dt)), at least 1; rows 0, k, 2k, ...)
 the recorded joint state ``q_i`` and object positions ``o_<object>_x|y|z`` are written into it
 and one image is rendered with ``getCameraImage(..., renderer=ER_TINY_RENDERER)``. The file plays
 at ``fps`` frames per second (real time when 1/(fps·dt) is an integer).
 
 What a frame shows
-    - the arm (its URDF visuals) and the objects (their colour, as in the run);
+    - the arm (its URDF visuals, coloured by module type: :mod:`modules.appearance`) and the
+      objects (their colour, as in the run);
     - the danger region: a translucent orange sphere around each object's centre, of the centre
       distance within which a control point counts as in danger for that controller (the
       condition is symmetric, so the sphere around the object is the union of the per-point

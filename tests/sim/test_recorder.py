@@ -118,3 +118,28 @@ def test_from_series_numbers_matrix_columns_and_writes_given_metrics(tmp_path):
     assert rows[0] == rec.columns and [float(x) for x in rows[2]] == [t[1], q[1, 0], q[1, 1], t[1] ** 2, 0.0]
     with pytest.raises(ValueError, match="different lengths"):
         Recorder.from_series({"t": t, "q": q[:3]})
+
+
+def test_from_csv_reads_the_csv_back(tmp_path):
+    rec = Recorder(dt=1e-3)
+    _fill(rec)
+    path = rec.to_csv(tmp_path / "ts.csv")
+    back = Recorder.from_csv(path, dt=1e-3)
+    assert back.columns == rec.columns and len(back) == len(rec)
+    a, b = rec.arrays(), back.arrays()
+    for k in a:
+        if a[k].dtype == object:  # text columns: "0;1", "" and "danger"/"safe"
+            assert list(b[k]) == list(a[k]), k
+        else:
+            np.testing.assert_array_equal(b[k], a[k])  # exact, inf and NaN included
+    assert back.to_csv(tmp_path / "again.csv").read_text() == path.read_text()
+
+
+def test_from_csv_refuses_a_ragged_file(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("t,q_0\n0.0,1.0\n0.001\n")
+    with pytest.raises(ValueError, match=r"bad.csv:3: 1 cells, the header has 2"):
+        Recorder.from_csv(path)
+    (tmp_path / "empty.csv").write_text("")
+    with pytest.raises(ValueError, match="empty file"):
+        Recorder.from_csv(tmp_path / "empty.csv")
