@@ -6,6 +6,7 @@ A configuration directory has the layout of the shipped one::
     DIR/robots/<name>.yaml         named robots
     DIR/experiments/<name>.yaml    experiments (``invariance run NAME``)
     DIR/regression/baseline.json   regression baseline (``invariance regress``)
+    DIR/sweeps/<name>.yaml         scenario sweeps (``invariance sweep NAME``)
 
 The shipped directory is the package data ``modules._configs`` (the repository's ``configs/``
 folder, installed with the distribution), found with :mod:`importlib.resources`, so it works the
@@ -32,7 +33,7 @@ ENV_VAR = "INVARIANCE_CONFIGS"
 #: the package that holds the shipped configuration files
 DATA_PACKAGE = "modules._configs"
 #: subdirectories of a configuration directory
-KINDS = ("modules", "robots", "experiments", "regression")
+KINDS = ("modules", "robots", "experiments", "regression", "sweeps")
 
 _extra_dirs: list[Path] = []
 

@@ -5,10 +5,12 @@
     invariance run [CONFIG.yaml | NAME] [--out DIR] [--set key=value ...] [--no-plots] [--quiet]
                    [--video | --gif] [--fps N] [--resolution WxH]
     invariance regress [EXPERIMENT ...] [--update-baseline]
-    invariance list robots|modules|experiments
+    invariance sweep SWEEP [--out DIR] [--workers N | --scheduler tcp://HOST:8786] [--resume]
+                     [--only K[,K..]] [--export K FILE.yaml] [--compare BASELINE] [--no-plots] [--quiet]
+    invariance list robots|modules|experiments|sweeps
     invariance --version
 
-Exit codes: 0 done; 1 ``regress`` found drift, or an internal error (a bug: one line, ``--debug``
+Exit codes: 0 done; 1 ``regress`` or ``sweep --compare`` found drift, or an internal error (a bug: one line, ``--debug``
 for the traceback); 2 a user error (one line on stderr: a bad argument, experiment, robot,
 ``--set``, an ``--out`` that is a file or that another run is writing); 130 Ctrl-C (the line says
 where the partial output was kept; the previous ``--out`` folder is left as it was, see
@@ -163,6 +165,84 @@ def cmd_regress(args) -> int:
     return 1 if drift else 0
 
 
+def _scenario_ids(text: str) -> list[int]:
+    """``3``, ``0,5,7`` or ``10-19`` (inclusive ranges) as scenario ids."""
+    ids: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        if not lo.isascii() or not lo.isdigit() or (sep and (not hi.isascii() or not hi.isdigit())):
+            raise argparse.ArgumentTypeError(f"expected scenario ids like 3, 0,5,7 or 10-19, got {text!r}")
+        ids += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
+    return ids
+
+
+def _export_arg(text: str) -> int:
+    if not text.isascii() or not text.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a scenario id, got {text!r}")
+    return int(text)
+
+
+def cmd_sweep(args) -> int:
+    """``invariance sweep``: run a scenario sweep on Dask, stream its table, write its report."""
+    import tempfile
+    from pathlib import Path
+
+    from .experiment_files import slug
+    from .sweep_config import load_sweep
+    from .sweep_report import compare, load_summary, markdown, write_report
+    from .sweep_run import export_scenario, run_sweep
+
+    sweep = load_sweep(args.sweep)
+    if args.export is not None:
+        k, path = args.export
+        k = _export_arg(k)
+        print(f"scenario {k} of {sweep.name} written to {export_scenario(sweep, k, path)}")
+        return 0
+    baseline = load_summary(args.compare) if args.compare else None  # a bad --compare fails before the run
+    workers = args.workers
+    if workers is None and args.only is not None and args.scheduler is None:
+        workers = 0  # a few scenarios alone: in this process
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(args.out) if args.out else (Path(tmp) if args.only is not None
+                                               else Path("runs") / f"sweep_{slug(sweep.name)}")
+        where = "on " + (args.scheduler or ("this process" if workers == 0 else
+                                            f"a local cluster of {workers or 'all'} worker(s)"))
+        print(f"sweep {sweep.path} ({sweep.spec.scenarios} scenarios x {len(sweep.spec.labels())} controllers) "
+              f"{where} -> {out if args.out or args.only is None else '(not kept)'}", file=sys.stderr)
+        rows = run_sweep(sweep, out, workers=workers, scheduler=args.scheduler, resume=args.resume,
+                         only=args.only, progress=not args.quiet, timeout=args.timeout)
+        if args.only is not None:
+            _print_rows([r for r in rows if r["scenario"] in set(args.only)])
+        summary, files = write_report(sweep, rows, out, plots=not args.no_plots)
+        print(markdown(summary).split("\n## ")[0].rstrip())
+        if args.out or args.only is None:
+            print(f"wrote {out}/results.csv and {', '.join(p.name for p in files)}")
+        if baseline is None:
+            return 0
+        drift = compare(summary, baseline)
+        (out / "compare.json").write_text(json.dumps(drift, indent=1) + "\n")
+        for label, c in drift["controllers"].items():
+            flag = "DRIFT" if c["significant"] else "ok"
+            print(f"{flag} {label}: collision rate {c['baseline_rate']} -> {c['current_rate']} over "
+                  f"{drift['paired_scenarios']} paired scenarios; {c['newly_colliding']} newly colliding, "
+                  f"{c['newly_avoiding']} newly avoiding (McNemar p = {c['p_value']:.3g})")
+            for f in c["flips"][:20]:
+                print(f"  flipped: scenario {f['scenario']}: collision {f['baseline']} -> {f['current']}")
+        return 1 if drift["drift"] else 0
+
+
+def _print_rows(rows: list[dict]) -> None:
+    print(f"{'scenario':>8} {'controller':<28} {'robot':<8} {'approach':<9} {'speed':>6} {'collision':>9} "
+          f"{'min dist':>9} {'initial':>8} {'wall [s]':>8}  error")
+    for r in rows:
+        md, d0 = r.get("min_distance"), r.get("initial_distance")
+        print(f"{r['scenario']:>8} {r['controller']:<28} {str(r.get('robot')):<8} {str(r.get('approach')):<9} "
+              f"{r.get('speed') or float('nan'):6.3f} {str(r.get('collision')):>9} "
+              f"{md if md is not None else float('nan'):9.4f} {d0 if d0 is not None else float('nan'):8.4f} "
+              f"{r.get('wall_time') or float('nan'):8.2f}  {r.get('error') or ''}")
+
+
 def _version() -> str:
     from invariance import __version__
 
@@ -181,11 +261,17 @@ def _positive_int(text: str) -> int:
     return int(text)
 
 
-LISTABLE = ("robots", "modules", "experiments")
+def _nonnegative_int(text: str) -> int:
+    if not text.strip().isascii() or not text.strip().isdigit():
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return int(text)
+
+
+LISTABLE = ("robots", "modules", "experiments", "sweeps")
 
 
 def cmd_list(args) -> int:
-    """``invariance list robots|modules|experiments``: names (shipped and from --configs), one per line,
+    """``invariance list robots|modules|experiments|sweeps``: names (shipped and from --configs), one per line,
     each with the file it comes from."""
     from modules.config_paths import list_configs
 
@@ -245,7 +331,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rtol", type=float, default=0.05, help="relative tolerance before a metric counts as drift")
     p.add_argument("--update-baseline", action="store_true", help="store the current metrics as the baseline")
     p.set_defaults(func=cmd_regress)
-    p = sub.add_parser("list", parents=[common], help="list the robots, modules or experiments (shipped and --configs)")
+    p = sub.add_parser("sweep", parents=[common],
+                       help="run a scenario sweep (configs/sweeps/NAME.yaml or a file) on Dask and report it")
+    p.add_argument("sweep", help="sweep file, or the name of a shipped sweep (invariance list sweeps) or of one "
+                                 "in --configs")
+    p.add_argument("--out", metavar="DIR", help="output directory (default runs/sweep_<name>; with --only: "
+                                                "nothing kept)")
+    p.add_argument("--workers", type=_nonnegative_int, default=None, metavar="N",
+                   help="worker processes of the embedded local Dask cluster (default: the machine's cores; "
+                        "0: run in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use the Dask cluster of this scheduler, e.g. "
+                                                          "tcp://HOST:8786 (dask scheduler + dask worker)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for --scheduler (default 10)")
+    p.add_argument("--resume", action="store_true", help="run only the scenarios missing from DIR/results.csv")
+    p.add_argument("--only", type=_scenario_ids, metavar="K[,K..]",
+                   help="run only these scenarios (3, 0,5,7 or 10-19); in this process unless --workers or "
+                        "--scheduler is given; their rows are printed")
+    p.add_argument("--export", nargs=2, metavar=("K", "FILE.yaml"),
+                   help="write scenario K as an experiment file (invariance run FILE.yaml runs it) and exit")
+    p.add_argument("--compare", metavar="BASELINE", help="a summary.json or a sweep's output folder: flag collision "
+                                                         "rates that changed significantly (exit code 1)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+    p = sub.add_parser("list", parents=[common],
+                       help="list the robots, modules, experiments or sweeps (shipped and --configs)")
     p.add_argument("what", choices=LISTABLE)
     p.set_defaults(func=cmd_list)
     return parser

@@ -1,7 +1,9 @@
-"""Where experiment files are: a name in the configuration directories (the shipped
-``configs/experiments/<name>.yaml`` and the user's, :mod:`modules.config_paths`) or a path.
+"""Where experiment (and sweep) files are: a name in the configuration directories (the shipped
+``configs/experiments/<name>.yaml``, ``configs/sweeps/<name>.yaml`` and the user's,
+:mod:`modules.config_paths`) or a path.
 
-:func:`experiment_path` is the one resolution the command line and :class:`sim.Experiment` use.
+:func:`experiment_path` is the one resolution the command line and :class:`sim.Experiment` use;
+:func:`named_config_path` is the same for any kind (sweeps: :func:`sim.sweep_config.sweep_path`).
 """
 from __future__ import annotations
 
@@ -25,16 +27,23 @@ def experiment_path(name_or_path: str | Path) -> Path:
 
     An unknown name raises :class:`ExperimentConfigError` listing the closest shipped names.
     """
+    return named_config_path("experiments", name_or_path, "experiment", ExperimentConfigError)
+
+
+def named_config_path(kind: str, name_or_path: str | Path, what: str, error: type[Exception]) -> Path:
+    """The file of a name in the ``kind`` folder of the configuration directories (``experiments``,
+    ``sweeps``), or ``name_or_path`` itself if it is a path; an unknown name raises ``error``
+    naming the closest names (did you mean ...?) and the available ones."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.is_file() or len(p.parts) > 1:
         return p
-    found = list_configs("experiments")
+    found = list_configs(kind)
     if p.name in found:
         return found[p.name]
     names = list(found)
     close = difflib.get_close_matches(p.name, names, n=3, cutoff=0.5)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
-    raise ExperimentConfigError(f"unknown experiment {p.name!r}{hint} (available: {', '.join(names)})")
+    raise error(f"unknown {what} {p.name!r}{hint} (available: {', '.join(names) or 'none'})")
 
 
 def slug(label: str) -> str:

@@ -59,7 +59,10 @@ def _q0(spec: ExperimentSpec, dof: int) -> np.ndarray:
     return q0
 
 
-def _singular_direction(model, point: ControlPoint, q0, weight: str, sign: int, hint, axis="singular") -> np.ndarray:
+def singular_direction(model, point: ControlPoint, q0, weight: str, sign: int, hint, axis="singular") -> np.ndarray:
+    """The unit direction of a ``singular_approach`` (start = point + distance · direction): the
+    eigenvector of the smallest (``axis: major``: largest) eigenvalue of the point's manipulability
+    matrix at q0, turned along ``hint`` if given, times ``sign``."""
     st = manipulability(ControlPointSet(model, [point]), q0, weight=weight)
     u = st.U[0, :, -1 if axis == "singular" else 0]  # eigenvector of the smallest (largest) eigenvalue
     if hint is not None:
@@ -87,7 +90,7 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
                 raise ExperimentConfigError(f"objects.{o.name}.trajectory: unknown control point {name!r} "
                                             f"(control points: {list(points)})")
             if tr.kind == "singular_approach":
-                u = _singular_direction(model, points[name], q0, tr.weight, tr.sign, tr.hint, tr.axis)
+                u = singular_direction(model, points[name], q0, tr.weight, tr.sign, tr.hint, tr.axis)
                 target = pos0[name]
                 start = target + tr.distance * u
                 entry["trajectory"]["resolved_start"] = start.tolist()
@@ -109,7 +112,7 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
 
 def _supremum(c: ControllerSpec, model, points, robot, cache: dict) -> np.ndarray:
     samples = c.lam_tar.samples if isinstance(c.lam_tar, LambdaTarget) else LambdaTarget().samples
-    key = (c.weight, samples)
+    key = (robot.name, tuple(points), c.weight, samples)
     if key not in cache:
         cps = ControlPointSet(model, points)
         cache[key] = lambda_supremum(cps, robot.lower_limits, robot.upper_limits, weight=c.weight, samples=samples)
@@ -192,19 +195,27 @@ def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_th
 
 
 def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Path | None = None,
-             progress: Callable[[str, int, int, float], None] | None = None) -> ExperimentResult:
+             progress: Callable[[str, int, int, float], None] | None = None, *,
+             robot=None, model=None, lam_cache: dict | None = None) -> ExperimentResult:
     """Run a safety experiment in memory (``data``: its plain config, default the spec's dump).
 
     PyBullet loads the robot's URDF export from ``urdf_dir/<robot>.urdf`` (kept and listed in
-    ``result.files``; default: a temporary directory, removed after the run)."""
+    ``result.files``; default: a temporary directory, removed after the run).
+
+    ``robot`` and ``model`` (its Pinocchio model), if given, are the assembled ``spec.robot`` at
+    ``spec``'s base pose (a caller that runs many experiments on one robot assembles it once), and
+    ``lam_cache`` keeps the λ1 suprema between calls (keyed by robot, points, weight, samples)."""
     if urdf_dir is None:
         with tempfile.TemporaryDirectory() as tmp:
-            return dataclasses.replace(simulate(spec, data, tmp, progress), files=[])
+            return dataclasses.replace(simulate(spec, data, tmp, progress, robot=robot, model=model,
+                                                lam_cache=lam_cache), files=[])
     if data is None:
         data = spec.model_dump(mode="json")
     base = lie.pose(spec.base_xyz, np.radians(spec.base_rpy_deg))
-    robot = assemble(spec.robot, base_pose=base)
-    model = robot.to_pinocchio()
+    if robot is None:
+        robot = assemble(spec.robot, base_pose=base)
+    if model is None:
+        model = robot.to_pinocchio()
     urdf = Path(urdf_dir) / f"{slug(robot.name)}.urdf"
     robot.to_urdf(urdf)
     q0 = _q0(spec, robot.dof)
@@ -214,7 +225,7 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
               for p in spec.control_points}
     for p in points.values():
         ControlPointSet(model, [p])  # fail early on unknown frames/links
-    lam_cache: dict = {}
+    lam_cache = {} if lam_cache is None else lam_cache
     metrics, recorders = {}, {}
     resolved = dict(data)
     resolved_controllers = []
