@@ -250,7 +250,7 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
         if c.type == "hierarchical":
             thresholds = dict(danger_key="V_r_max", danger_level=c.v_danger, emergency_level=c.v_emergency)
         m = recorder.metrics(**thresholds)
-        m.update(_path_metrics(recorder, robot))
+        m.update(_path_metrics(recorder, robot, model))
         metrics[c.label] = m
         recorders[c.label] = recorder
     _deviation_from_first(metrics, recorders)
@@ -281,11 +281,27 @@ def _point_columns(names):
     return columns
 
 
-def _path_metrics(recorder: Recorder, robot) -> dict:
+def _tool_positions(robot, model, Q: np.ndarray) -> np.ndarray:
+    """The tool frame's world position at each row of Q (Pinocchio; the robot's own PoE kinematics
+    if the model has no such frame)."""
+    import pinocchio as pin
+
+    name = robot.tool_frames[0]
+    if model is None or not model.existFrame(name):
+        return np.array([robot.tool_pose(q)[:3, 3] for q in Q]).reshape(-1, 3)
+    data, fid = model.createData(), model.getFrameId(name)
+    out = np.empty((len(Q), 3))
+    for i, q in enumerate(Q):
+        pin.forwardKinematics(model, data, q)
+        out[i] = pin.updateFramePlacement(model, data, fid).translation
+    return out
+
+
+def _path_metrics(recorder: Recorder, robot, model=None) -> dict:
     Q = recorder.matrix("q")
     a = recorder.arrays()
     joint_path = float(np.sum(np.linalg.norm(np.diff(Q, axis=0), axis=1))) if len(Q) > 1 else 0.0
-    tool = np.array([robot.tool_pose(q)[:3, 3] for q in Q[:: max(1, len(Q) // 500)]]) if len(Q) else np.zeros((0, 3))
+    tool = _tool_positions(robot, model, Q[:: max(1, len(Q) // 500)]) if len(Q) else np.zeros((0, 3))
     tool_path = float(np.sum(np.linalg.norm(np.diff(tool, axis=0), axis=1))) if len(tool) > 1 else 0.0
     out = {"joint_path_length": joint_path, "tool_path_length_approx": tool_path}
     for key in ("V_r_max",):

@@ -9,7 +9,8 @@ configurations.
 - :func:`point_on_skeleton`: a random point on the skeleton, segments weighted by their length;
 - :func:`near_singular`: starting from q, each joint that moves a control point is scanned over
   its range in turn (the others held) to minimise σ_min of the point's translational Jacobian
-  J_v (3 x n); that gives the stretched elbow or the aligned wrist of any serial arm.
+  J_v (3 x n), then refined on finer grids around the result; that gives the stretched elbow or
+  the aligned wrist of any serial arm.
 """
 from __future__ import annotations
 
@@ -79,16 +80,24 @@ def sigma_min(cps: ControlPointSet, q: np.ndarray, point: int = 0) -> float:
 
 
 def near_singular(cps: ControlPointSet, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                  steps: int = 72, point: int = 0) -> np.ndarray:
+                  steps: int = 72, point: int = 0, passes: int = 3) -> np.ndarray:
     """q with each joint that moves control point `point` set in turn (joint 1 first) to the value
-    of a ``steps``-point grid over its limits that minimises σ_min(J_v) (module docstring)."""
+    of a ``steps``-point grid over its limits that minimises σ_min(J_v); then ``passes - 1`` more
+    rounds over the joints, each on a grid of 25 points spanning two cells of the previous one
+    around the current value (coordinate descent, module docstring)."""
     q = np.array(q, float)
     moving = np.flatnonzero(cps.support[point] > 0)
-    for j in moving:
-        grid = np.linspace(lower[j], upper[j], steps)
-        values = []
-        for g in grid:
-            q[j] = g
-            values.append(sigma_min(cps, q, point))
-        q[j] = grid[int(np.argmin(values))]
+    half = None
+    for _ in range(passes):
+        for j in moving:
+            if half is None:
+                grid = np.linspace(lower[j], upper[j], steps)
+            else:
+                grid = np.clip(np.linspace(q[j] - half[j], q[j] + half[j], 25), lower[j], upper[j])
+            values = []
+            for g in grid:
+                q[j] = g
+                values.append(sigma_min(cps, q, point))
+            q[j] = grid[int(np.argmin(values))]
+        half = (upper - lower) / (steps - 1) if half is None else half / 12
     return q

@@ -35,7 +35,7 @@ from typing import Any, Callable, Iterable
 
 from .errors import ExperimentError
 from .sweep_config import Sweep, sweep_from_data
-from .sweep_table import RESULTS, append_rows, read_complete, write_parquet
+from .sweep_table import RESULTS, append_rows, complete, read_complete, write_parquet
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +95,7 @@ def scenario_rows(sweep_json: str, k: int, config_dirs: Iterable[str] = ()) -> l
                 except Exception as exc:  # noqa: BLE001 - an error row, the sweep goes on
                     row["error"] = _error(exc)
                 row["wall_time"] = time.perf_counter() - t0
-                rows.append(row)
+                rows.append(complete(row))
             return rows
     except Exception as exc:  # noqa: BLE001 - the scenario itself could not be drawn
         return error_rows(k, labels, exc)
@@ -103,7 +103,7 @@ def scenario_rows(sweep_json: str, k: int, config_dirs: Iterable[str] = ()) -> l
 
 def error_rows(k: int, labels: list[str], exc: BaseException) -> list[dict]:
     """One error row per controller for a scenario that failed as a whole."""
-    return [{"scenario": k, "controller": label, "error": _error(exc)} for label in labels]
+    return [complete({"scenario": k, "controller": label, "error": _error(exc)}) for label in labels]
 
 
 # ----------------------------------------------------------------------------- the output folder

@@ -144,7 +144,7 @@ def scenario(sweep: Sweep, k: int) -> Scenario:
             single = _point_set(robot_name, (points[focus],), _config_key())
             q0 = near_singular(single, q0, lower, upper, axes.start.scan_steps)
             q0 = np.clip(q0 + np.radians(axes.start.perturb_deg) * rng.normal(size=robot.dof), lower, upper)
-        q0 = np.array(_r(q0, 9))
+        q0 = np.clip(np.round(q0, 9), np.ceil(lower * 1e9) / 1e9, np.floor(upper * 1e9) / 1e9)  # within limits
         segments = skeleton(model, q0, robot.tool_frames)
         moving = skeleton(model, q0, robot.tool_frames, base=False)
         positions = cps.kinematics(q0).positions

@@ -40,6 +40,11 @@ class TableError(ExperimentError, ValueError):
     """The results file is not a sweep table of this version (another header)."""
 
 
+def complete(row: dict) -> dict:
+    """``row`` with every column (missing ones None), in the table's order."""
+    return {c: row.get(c) for c in COLUMNS}
+
+
 def _cell(value: Any) -> str:
     if value is None:
         return ""

@@ -21,6 +21,8 @@ All points are evaluated at once with broadcast numpy (no Python loop over joint
 from __future__ import annotations
 
 import logging
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -32,6 +34,27 @@ from invariance.measures.mass_derivatives import MassMatrixData, mass_matrix_der
 from modules.lie import skew_batch
 
 log = logging.getLogger(__name__)
+
+_SHARED_KERNELS: "OrderedDict[tuple, tuple[Any, Any]]" = OrderedDict()
+"""Compiled kernels shared by the point sets of one thread on one model object with the same points
+(key: thread, id(model), the kernel's parameters; value: (model, kernel), the model kept alive so
+its id is not reused): building a kernel generates its C code (tens of ms) even when the library
+is cached on disk, and a sweep or an experiment builds the same point set once per controller."""
+_SHARED_MAX = 32
+
+
+def _shared_kernel(key: tuple, model, build):
+    """The shared kernel of ``key`` (built with ``build()`` on first use; least recently used dropped)."""
+    full = (threading.get_ident(), id(model)) + key
+    hit = _SHARED_KERNELS.get(full)
+    if hit is not None and hit[0] is model:
+        _SHARED_KERNELS.move_to_end(full)
+        return hit[1]
+    kern = build()
+    _SHARED_KERNELS[full] = (model, kern)
+    while len(_SHARED_KERNELS) > _SHARED_MAX:
+        _SHARED_KERNELS.popitem(last=False)
+    return kern
 
 
 @dataclass(frozen=True)
@@ -159,22 +182,30 @@ class ControlPointSet:
 
     def kernel(self, weight: str, Phi: np.ndarray):
         """The compiled :class:`~invariance.measures.manipulability_kernel.ManipulabilityKernel` for (W, Φ),
-        built on first use; None (numpy path) if compiled evaluation is off, no C compiler works, or the kernel
-        cannot be built. Kernels own their buffers: one ControlPointSet per thread."""
+        built on first use and shared with the other point sets of this thread on the same model object
+        with the same points (:data:`_SHARED_KERNELS`); None (numpy path) if compiled evaluation is off, no C
+        compiler works, or the kernel cannot be built. Kernels own their buffers: one ControlPointSet per thread."""
         key = (weight, Phi.shape, Phi.tobytes())
         if key not in self._kernels:
             kern = None
             if self.compiled:
-                from invariance.measures.manipulability_kernel import ManipulabilityKernel
-
-                try:
-                    kern = ManipulabilityKernel(self, weight, Phi)
-                except Exception as exc:  # noqa: BLE001 - e.g. a joint type exp6 does not describe
-                    log.warning("invariance: no manipulability kernel for %s (%s); using numpy", self.model.name, exc)
-                if kern is not None and kern.compiled.mode != "compiled":
-                    kern = None  # interpreted CasADi is no faster than the numpy path (warning logged)
+                shared = ("manip", weight, Phi.shape, Phi.tobytes(), self.parent_joint.tobytes(),
+                          self.local_positions.tobytes(), self.support.tobytes())
+                kern = _shared_kernel(shared, self.model, lambda: self._build_kernel(weight, Phi))
             self._kernels[key] = kern
         return self._kernels[key]
+
+    def _build_kernel(self, weight: str, Phi: np.ndarray):
+        from invariance.measures.manipulability_kernel import ManipulabilityKernel
+
+        try:
+            kern = ManipulabilityKernel(self, weight, Phi)
+        except Exception as exc:  # noqa: BLE001 - e.g. a joint type exp6 does not describe
+            log.warning("invariance: no manipulability kernel for %s (%s); using numpy", self.model.name, exc)
+            return None
+        if kern.compiled.mode != "compiled":
+            return None  # interpreted CasADi is no faster than the numpy path (warning logged)
+        return kern
 
     def eigen_kernel(self, m: int):
         """The compiled :class:`~invariance.measures.manipulability_kernel.EigenKernel` for m x m manipulability
@@ -184,7 +215,8 @@ class ControlPointSet:
             from invariance.measures.manipulability_kernel import EigenKernel
             from invariance.measures.result import EIG_GAP_RTOL
 
-            self._kernels[key] = EigenKernel(len(self), self.n, m, EIG_GAP_RTOL)
+            self._kernels[key] = _shared_kernel(("eig", len(self), self.n, m, EIG_GAP_RTOL), None,
+                                                lambda: EigenKernel(len(self), self.n, m, EIG_GAP_RTOL))
         return self._kernels[key]
 
     def _mass_cache(self):
