@@ -26,7 +26,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional, get_args
 
 from annotated_types import Ge, Gt, Le
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -49,7 +49,8 @@ from .errors import ExperimentError
 from .experiment_config import ExperimentConfigError, validate_experiment
 from .experiment_files import named_config_path
 
-APPROACH_KINDS = ("singular", "point", "link", "crossing", "waypoints")
+ApproachKind = Literal["singular", "point", "link", "crossing", "waypoints"]
+APPROACH_KINDS: tuple[str, ...] = get_args(ApproachKind)
 MODES = ("kinematic", "dynamic")
 MAX_SCENARIOS = 10_000_000
 
@@ -125,8 +126,8 @@ class ApproachAxis(_Strict):
     """How objects come: kinds with weights, start distance [m], speed [m/s], miss distance [m]
     (crossing and waypoints: how far from the arm's skeleton the path passes)."""
 
-    kinds: Annotated[dict[Literal["singular", "point", "link", "crossing", "waypoints"], Weight],
-                     AfterValidator(_weights)] = Field(default_factory=lambda: {k: 1.0 for k in APPROACH_KINDS})
+    kinds: Annotated[dict[ApproachKind, Weight], AfterValidator(_weights)] = Field(
+        default_factory=lambda: {k: 1.0 for k in get_args(ApproachKind)})
     distance: PositiveLengthRange = (0.35, 0.8)
     speed: SpeedRange = (0.1, 1.5)
     miss: LengthRange = (0.0, 0.15)
@@ -144,7 +145,8 @@ class SensingAxis(_Strict):
 
 class ActuationAxis(_Strict):
     """Kinematic (commanded motion followed exactly) or dynamic (PyBullet torque control through the
-    joint PID, rotors emulated) with weights; the dynamic mode's PID rate [Hz] and bandwidth [rad/s]."""
+    joint PID, rotors emulated) with weights; the dynamic mode's PID rate [Hz] (a whole multiple of
+    1/dt) and closed-loop bandwidth [Hz] (None: the PID design's default)."""
 
     kinematic: Weight = 1.0
     dynamic: Weight = 0.0
@@ -260,7 +262,7 @@ def sweep_path(name_or_path: str | Path) -> Path:
     return named_config_path("sweeps", name_or_path, "sweep", SweepConfigError)
 
 
-def _message(err: dict) -> str:
+def _message(err: Any) -> str:
     loc = tuple(err["loc"])
     if err["type"] == "extra_forbidden":
         if loc[:1] == ("axes",) and len(loc) == 2:

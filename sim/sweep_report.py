@@ -72,7 +72,7 @@ def summarize(sweep: Sweep, rows: list[dict]) -> dict:
         if any(got.get(label, {}).get("error") or label not in got for label in labels):
             errors.append(k)
             continue
-        initial = min((got[label].get("initial_distance") for label in labels
+        initial = min((float(got[label]["initial_distance"]) for label in labels
                        if got[label].get("initial_distance") is not None), default=math.inf)
         if initial < spec.report.min_initial_distance:
             too_close.append(k)
@@ -98,18 +98,19 @@ def summarize(sweep: Sweep, rows: list[dict]) -> dict:
     for key in sorted(slices, key=lambda t: (t[0], kind_order.get(t[1], 99), band_order.get(t[2], 99))):
         ks = slices[key]
         slice_rows.append({"robot": key[0], "approach": key[1], "speed_band": key[2], "n": len(ks),
-                           "controllers": {label: _rate(sum(by_k[k][label]["collision"] for k in ks), len(ks))
+                           "controllers": {label: _rate(sum(bool(by_k[k][label]["collision"]) for k in ks), len(ks))
                                            for label in labels}})
     grid = {}
     for label in labels:
         cells = {}
         for band in spec.speed_bands():
             for kind in APPROACH_KINDS:
-                ks = [k for k in evaluated if by_k[k][label]["speed_band"] == band and by_k[k][label]["approach"] == kind]
+                ks = [k for k in evaluated
+                      if by_k[k][label]["speed_band"] == band and by_k[k][label]["approach"] == kind]
                 if ks:
-                    cells[f"{band}|{kind}"] = _rate(sum(by_k[k][label]["collision"] for k in ks), len(ks))
+                    cells[f"{band}|{kind}"] = _rate(sum(bool(by_k[k][label]["collision"]) for k in ks), len(ks))
         grid[label] = cells
-    wall = [r.get("wall_time") for r in rows if r.get("wall_time") is not None]
+    wall = [float(r["wall_time"]) for r in rows if r.get("wall_time") is not None]
     sim_time = sum(by_k[k][labels[0]].get("duration") or 0.0 for k in by_k if labels[0] in by_k[k]) * len(labels)
     return {
         "sweep": spec.name, "sha256": sweep.sha256, "controllers_order": labels,

@@ -31,7 +31,7 @@ import sys
 import time
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, cast
 
 from .errors import ExperimentError
 from .sweep_config import Sweep, sweep_from_data
@@ -73,7 +73,7 @@ def scenario_rows(sweep_json: str, k: int, config_dirs: Iterable[str] = ()) -> l
     never raises: a failure is an error row (module docstring). What a Dask worker runs."""
     from modules.config_paths import extra_config_dirs
 
-    from .experiment_config import validate_experiment
+    from .experiment_config import ExperimentSpec, validate_experiment
     from .runner import simulate
     from .sweep_scenarios import robot_model, scenario
 
@@ -89,7 +89,7 @@ def scenario_rows(sweep_json: str, k: int, config_dirs: Iterable[str] = ()) -> l
                 t0 = time.perf_counter()
                 try:
                     data = dict(scen.data, controllers=[entry])
-                    spec = validate_experiment(data, check_robot=False)
+                    spec = cast(ExperimentSpec, validate_experiment(data, check_robot=False))
                     result = simulate(spec, data, robot=robot, model=model, lam_cache=_LAMBDA_SUPREMA)
                     row.update(_outcome(result, label))
                 except Exception as exc:  # noqa: BLE001 - an error row, the sweep goes on

@@ -54,6 +54,8 @@ axes:
     distance: [0.3, 0.5]
     speed: [0.5, 1.5]
     miss: [0.0, 0.1]
+  sensing: {ideal: 0.25, rate: [30.0, 1000.0], latency: [0.0, 0.05], noise: [0.0, 0.005]}
+  actuation: {kinematic: 0.8, dynamic: 0.2, pid_rate: 4000.0}
 report:
   speed_bands: [0.4, 0.7]
   min_initial_distance: 0.02

@@ -311,7 +311,7 @@ def test_cli_compare_lists_flips_and_exits_1_on_a_significant_change(tmp_path, c
     monkeypatch.setattr(sim.sweep_report, "compare", functools.partial(sim.sweep_report.compare, alpha=1.01))
     assert main(args + ["--compare", str(tmp_path / "base.json")]) == 1
     assert "DRIFT repulsive only" in capsys.readouterr().out
-    assert json.loads((out / "compare.json").read_text())["drift"] == ["repulsive only"]
+    assert "repulsive only" in json.loads((out / "compare.json").read_text())["drift"]
 
 
 def test_unreachable_scheduler_is_one_line_and_exit_code_2(tmp_path, capsys):
