@@ -37,8 +37,7 @@ def plot_heatmap(summary: dict, label: str, bands: list[str], path: Path) -> Pat
             if c:
                 rate[i, j] = 1.0 - c["rate"]
                 ax.text(j, i, f"{100 * rate[i, j]:.0f} %\nn={c['n']}", ha="center", va="center", fontsize=8)
-    cmap = plt.get_cmap("RdYlGn").copy()
-    cmap.set_bad("lightgray")
+    cmap = plt.get_cmap("RdYlGn").with_extremes(bad="lightgray")
     im = ax.imshow(np.ma.masked_invalid(rate), cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
     ax.set_xticks(range(len(APPROACH_KINDS)), APPROACH_KINDS)
     ax.set_yticks(range(len(bands)), [f"{b} m/s" for b in bands])
