@@ -310,7 +310,7 @@ def _check_base(spec: SweepSpec, robot_name: str, where) -> None:
     """The base as an experiment on ``robot_name``: control points, controllers, their parameters."""
     import numpy as np
 
-    from .sweep_scenarios import robot_model
+    from .sweep_geometry import robot_model
 
     try:
         robot, _ = robot_model(robot_name)

@@ -1,5 +1,7 @@
-"""The arm's geometry a sweep draws scenarios from: its skeleton, distances to it, near-singular
-configurations.
+"""The arm's geometry a sweep draws scenarios from: the robot, its skeleton, distances to it,
+near-singular configurations.
+
+- :func:`robot_model`: a robot name's assembly and Pinocchio model, once per process;
 
 - :func:`skeleton`: the segments between consecutive joint origins (and from the last joint to
   the tool frames) at q, a cheap stand-in for the collision shapes (an object that starts farther
@@ -14,10 +16,33 @@ configurations.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pinocchio as pin
 
 from invariance.measures.control_points import ControlPointSet
+
+
+def config_key() -> tuple[str, ...]:
+    """The configuration directories in force (robot names resolve against them)."""
+    from modules.config_paths import config_dirs
+
+    return tuple(str(d) for d in config_dirs())
+
+
+@lru_cache(maxsize=32)
+def _robot_model(name: str, key: tuple[str, ...]):
+    from modules import assemble
+
+    robot = assemble(name)
+    return robot, robot.to_pinocchio()
+
+
+def robot_model(name: str):
+    """``(robot, pinocchio model)`` of a robot name at the identity base pose, assembled once per
+    process (and per set of configuration directories)."""
+    return _robot_model(name, config_key())
 
 
 def skeleton(model, q: np.ndarray, tool_frames=("tool",), base: bool = True) -> np.ndarray:

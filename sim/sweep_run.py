@@ -75,7 +75,8 @@ def scenario_rows(sweep_json: str, k: int, config_dirs: Iterable[str] = ()) -> l
 
     from .experiment_config import ExperimentSpec, validate_experiment
     from .runner import simulate
-    from .sweep_scenarios import robot_model, scenario
+    from .sweep_geometry import robot_model
+    from .sweep_scenarios import scenario
 
     sweep = _sweep_of(sweep_json)
     labels = sweep.spec.labels()

@@ -44,10 +44,12 @@ from invariance.measures.control_points import ControlPoint, ControlPointSet
 
 from .sweep_config import Sweep
 from .sweep_geometry import (
+    config_key,
     distance_to_segments,
     near_singular,
     perpendicular,
     point_on_skeleton,
+    robot_model,
     sigma_min,
     skeleton,
     unit_vector,
@@ -68,26 +70,6 @@ class Scenario:
     k: int
     data: dict
     labels: dict
-
-
-def _config_key() -> tuple[str, ...]:
-    from modules.config_paths import config_dirs
-
-    return tuple(str(d) for d in config_dirs())
-
-
-@lru_cache(maxsize=32)
-def _robot_model(name: str, key: tuple[str, ...]):
-    from modules import assemble
-
-    robot = assemble(name)
-    return robot, robot.to_pinocchio()
-
-
-def robot_model(name: str):
-    """``(robot, pinocchio model)`` of a robot name at the identity base pose, assembled once per
-    process (and per set of configuration directories)."""
-    return _robot_model(name, _config_key())
 
 
 @lru_cache(maxsize=64)
@@ -131,7 +113,7 @@ def scenario(sweep: Sweep, k: int) -> Scenario:
     near = bool(rng.random() < axes.start.near_singular)
     robot, model = robot_model(robot_name)
     points = control_points(sweep)
-    cps = _point_set(robot_name, points, _config_key())
+    cps = _point_set(robot_name, points, config_key())
     lower = np.maximum(robot.lower_limits, -np.pi)
     upper = np.minimum(robot.upper_limits, np.pi)
     for _ in range(START_TRIES):
@@ -141,7 +123,7 @@ def scenario(sweep: Sweep, k: int) -> Scenario:
             candidates = [p for p in candidates if sigma_min(cps, q0, p) > 1e-6] or candidates
         focus = candidates[int(rng.integers(len(candidates)))]
         if near:
-            single = _point_set(robot_name, (points[focus],), _config_key())
+            single = _point_set(robot_name, (points[focus],), config_key())
             q0 = near_singular(single, q0, lower, upper, axes.start.scan_steps)
             q0 = np.clip(q0 + np.radians(axes.start.perturb_deg) * rng.normal(size=robot.dof), lower, upper)
         q0 = np.clip(np.round(q0, 9), np.ceil(lower * 1e9) / 1e9, np.floor(upper * 1e9) / 1e9)  # within limits

@@ -169,8 +169,7 @@ def test_scenario_k_is_a_pure_function_of_the_file_and_k(tmp_path, tiny):
 
 
 def test_approach_scenarios_start_clear_of_the_arm_and_cover_every_kind():
-    from sim.sweep_geometry import distance_to_segments, skeleton
-    from sim.sweep_scenarios import robot_model
+    from sim.sweep_geometry import distance_to_segments, robot_model, skeleton
 
     sweep = load_sweep("approach")
     kinds, near = set(), 0
@@ -195,8 +194,7 @@ def test_near_singular_search_finds_a_singular_configuration():
     import numpy as np
 
     from invariance.measures.control_points import ControlPoint, ControlPointSet
-    from sim.sweep_geometry import near_singular, sigma_min
-    from sim.sweep_scenarios import robot_model
+    from sim.sweep_geometry import near_singular, robot_model, sigma_min
 
     robot, model = robot_model("indy7")
     cps = ControlPointSet(model, [ControlPoint(link=5, name="cp5")], compiled=False)
