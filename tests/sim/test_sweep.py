@@ -266,10 +266,20 @@ def test_resume_after_a_kill_runs_only_the_missing_scenarios(tmp_path, tiny, mon
         run_sweep(changed, out, workers=0, resume=True, progress=False)
 
 
-def test_exported_scenario_runs_identically_as_an_experiment(tmp_path, tiny):
+SENSED_DYNAMIC = ("  approach:\n", "  sensing: {ideal: 0.0, latency: [0.01, 0.02], noise: [0.002, 0.004]}\n"
+                                   "  actuation: {kinematic: 0.0, dynamic: 1.0}\n  approach:\n")
+
+
+@pytest.mark.parametrize("edit", [None, SENSED_DYNAMIC], ids=["ideal-kinematic", "sensed-dynamic"])
+def test_exported_scenario_runs_identically_as_an_experiment(tmp_path, edit):
+    tiny = load_sweep(_write(tmp_path, TINY.replace(*edit) if edit else TINY))
     rows = run_sweep(tiny, tmp_path / "out", workers=0, only=[3], progress=False)
     path = export_scenario(tiny, 3, tmp_path / "s3.yaml")
-    assert yaml.safe_load(path.read_text())["name"] == "tiny_3"
+    data = yaml.safe_load(path.read_text())
+    assert data["name"] == "tiny_3"
+    if edit:
+        assert data["mode"] == "dynamic" and 0.002 <= data["sensing"]["noise"] <= 0.004
+        assert rows[0]["mode"] == "dynamic" and rows[0]["sensing"] == "sensed"
     result = Experiment.load(path).run()
     for r in rows:
         m = result.metrics[r["controller"]]
@@ -326,9 +336,14 @@ def test_unreachable_scheduler_is_one_line_and_exit_code_2(tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- Dask (local clusters)
 @pytest.mark.slow
-def test_same_rows_on_one_and_two_workers_and_a_cold_shared_cache(tmp_path, tiny, monkeypatch):
+def test_same_rows_on_one_and_two_workers_and_a_cold_shared_cache(tmp_path, monkeypatch):
     """Two workers build the compiled kernels into one empty cache at the same time (file locks):
-    no error rows, the same rows as one worker, a clean cache (every library with its hash)."""
+    no error rows, the same rows as one worker, a clean cache (every library with its hash).
+    Half the scenarios sensed (noise drawn from their seed), half dynamic."""
+    mixed = (SENSED_DYNAMIC[0], SENSED_DYNAMIC[1].replace("ideal: 0.0", "ideal: 0.5").replace(
+        "kinematic: 0.0, dynamic: 1.0", "kinematic: 1.0, dynamic: 1.0"))
+    tiny = load_sweep(_write(tmp_path, TINY.replace(*mixed)))
+    assert {scenario(tiny, k).labels["sensing"] for k in range(4)} == {"ideal", "sensed"}
     monkeypatch.setenv("INVARIANCE_CACHE", str(tmp_path / "cache"))
     two = run_sweep(tiny, tmp_path / "two", workers=2, progress=False)
     one = run_sweep(tiny, tmp_path / "one", workers=1, progress=False)
