@@ -112,6 +112,7 @@ class Recorder:
         self._columns: dict[str, None] = {}  # ordered set
         self._text_columns: set[str] = set()
         self._info_keys: dict[str, None] = {}
+        self._arrays: dict[str, np.ndarray] | None = None  # arrays() of the rows so far (dropped on append)
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -208,6 +209,7 @@ class Recorder:
             if isinstance(v, str):
                 self._text_columns.add(k)
         self._rows.append(row)
+        self._arrays = None
 
     # ------------------------------------------------------------------ arrays
     @property
@@ -216,14 +218,21 @@ class Recorder:
         return list(self._columns)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Column name -> array over rows (float64 with NaN for gaps; text columns as str arrays)."""
-        out = {}
-        for k in self._columns:
-            if k in self._text_columns:
-                out[k] = np.array([str(r.get(k, "")) for r in self._rows], dtype=object)
-            else:
-                out[k] = np.array([r.get(k, np.nan) for r in self._rows], dtype=float)
-        return out
+        """Column name -> array over rows (float64 with NaN for gaps; text columns as str arrays).
+
+        Built once per row count (the metrics, plots and sweeps read them several times) and
+        shared: the arrays are read-only (copy one to change it); the dict is a new one per call."""
+        if self._arrays is None:
+            out = {}
+            for k in self._columns:
+                if k in self._text_columns:
+                    a = np.array([str(r.get(k, "")) for r in self._rows], dtype=object)
+                else:
+                    a = np.array([r.get(k, np.nan) for r in self._rows], dtype=float)
+                a.setflags(write=False)
+                out[k] = a
+            self._arrays = out
+        return dict(self._arrays)
 
     def matrix(self, prefix: str) -> np.ndarray:
         """Rows x n array of the numbered columns ``<prefix>_0..`` (e.g. "q", "dq", "u")."""

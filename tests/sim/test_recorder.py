@@ -147,8 +147,10 @@ def test_from_csv_reads_the_csv_back(tmp_path):
     for k in a:
         if a[k].dtype == object:  # text columns: "0;1", "" and "danger"/"safe"
             assert list(b[k]) == list(a[k]), k
-        else:
-            np.testing.assert_array_equal(b[k], a[k])  # exact, inf and NaN included
+        else:  # exactly the file's numbers: CSV_DIGITS significant digits, inf and NaN included
+            written = np.array([float(format(x, f".{CSV_DIGITS}g")) for x in a[k]])
+            np.testing.assert_array_equal(b[k], written)
+            assert np.all((b[k] == a[k]) | (np.abs(b[k] - a[k]) <= 1e-8 * np.abs(a[k])) | np.isnan(a[k])), k
     assert back.to_csv(tmp_path / "again.csv").read_text() == path.read_text()
 
 
