@@ -150,7 +150,7 @@ def test_from_csv_reads_the_csv_back(tmp_path):
         else:  # exactly the file's numbers: CSV_DIGITS significant digits, inf and NaN included
             written = np.array([float(format(x, f".{CSV_DIGITS}g")) for x in a[k]])
             np.testing.assert_array_equal(b[k], written)
-            assert np.all((b[k] == a[k]) | (np.abs(b[k] - a[k]) <= 1e-8 * np.abs(a[k])) | np.isnan(a[k])), k
+            np.testing.assert_allclose(b[k], a[k], rtol=1e-8, atol=0)  # within the 9 digits of the truth
     assert back.to_csv(tmp_path / "again.csv").read_text() == path.read_text()
 
 
