@@ -164,10 +164,11 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def write_report(sweep: Sweep, rows: list[dict], out: Path, plots: bool = True) -> tuple[dict, list[Path]]:
+def write_report(sweep: Sweep, rows: list[dict], out: str | Path, plots: bool = True) -> tuple[dict, list[Path]]:
     """summary.json, summary.md and (with ``plots``) the PNG files in ``out``; the summary and the files."""
     import os
 
+    out = Path(out)
     summary = summarize(sweep, rows)
     files = []
     for name, text in ((SUMMARY_JSON, json.dumps(_finite(summary), indent=1) + "\n"), (SUMMARY_MD, markdown(summary))):

@@ -25,7 +25,7 @@ def _run(tmp_path: Path, script: str, *args: str) -> str:
 
 def test_every_example_is_tested():
     tested = {"assemble_your_arm.py", "constraint_on_a_moving_ball.py", "compare_controllers.py",
-              "plot_a_time_series.py"}
+              "plot_a_time_series.py", "run_a_small_sweep.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -74,3 +74,25 @@ def test_plot_a_time_series(tmp_path):
     assert "repulsive only   3000 rows; closest -0.058 m" in out
     assert "repulsive + PSD  3000 rows; closest +0.079 m" in out
     assert (tmp_path / "distance.png").exists()
+
+
+def _sweep_lines(out: str) -> dict[str, tuple[int, int]]:
+    found = re.findall(r"^(.+?)\s+(\d+) / (\d+) collisions  95 % CI \[([0-9.]+), ([0-9.]+)\]", out, flags=re.M)
+    return {label: (int(c), int(n)) for label, c, n, lo, hi in found}
+
+
+def test_run_a_small_sweep_fast(tmp_path):
+    out = _run(tmp_path, "run_a_small_sweep.py", "--scenarios", "1", "--workers", "0", "--duration", "0.2",
+               "--out", "s")
+    counts = _sweep_lines(out)
+    assert len(counts) == 6 and all(n == 1 for _, n in counts.values()), out
+    assert (tmp_path / "s" / "results.csv").read_text().count("\n") == 1 + 6  # header + a row per controller
+    assert (tmp_path / "s" / "summary.md").exists()
+
+
+@pytest.mark.slow
+def test_run_a_small_sweep(tmp_path):
+    out = _run(tmp_path, "run_a_small_sweep.py", "--out", "s")  # 4 scenarios on 2 local Dask workers
+    counts = _sweep_lines(out)
+    assert len(counts) == 6 and all(n <= 4 for _, n in counts.values()), out
+    assert out.startswith("smoke: 4 scenarios run")
