@@ -180,24 +180,31 @@ def _run_dask(sweep_json: str, todo: list[int], dirs: list[str], labels: list[st
 
 # ----------------------------------------------------------------------------- the sweep
 class _Progress:
-    """The tqdm bar: done/total, ETA, collisions per controller."""
+    """Done/total, ETA and collisions per controller: a tqdm bar on a terminal; elsewhere (a log
+    file, CI) a plain line at every 5 % and at the end, so logs stay readable."""
 
     def __init__(self, total: int, done_rows: list[dict], labels: list[str], enabled: bool, name: str):
         from tqdm import tqdm
 
         self.labels = labels
         self.collisions = {label: 0 for label in labels}
-        done = len({r["scenario"] for r in done_rows})
+        self.total, self.name, self.enabled = total, name, enabled
+        self.done = self.start = len({r["scenario"] for r in done_rows})
+        self.t0 = time.perf_counter()
         for r in done_rows:
             if r.get("collision"):
                 self.collisions[r["controller"]] = self.collisions.get(r["controller"], 0) + 1
-        self.bar = tqdm(total=total, initial=done, desc=f"sweep {name}", unit="scenario", file=sys.stderr,
-                        disable=not enabled, dynamic_ncols=True, smoothing=0.1)
+        self.lines = enabled and not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
+        self.next_line = self.done
+        self.bar = tqdm(total=total, initial=self.done, desc=f"sweep {name}", unit="scenario", file=sys.stderr,
+                        disable=not enabled or self.lines, dynamic_ncols=True, smoothing=0.1)
         self._postfix()
 
+    def _text(self) -> str:
+        return "collisions: " + ", ".join(f"{label} {self.collisions.get(label, 0)}" for label in self.labels)
+
     def _postfix(self) -> None:
-        self.bar.set_postfix_str("collisions: " + ", ".join(f"{label} {self.collisions.get(label, 0)}"
-                                                            for label in self.labels), refresh=False)
+        self.bar.set_postfix_str(self._text(), refresh=False)
 
     def update(self, rows: list[dict]) -> None:
         for r in rows:
@@ -205,6 +212,13 @@ class _Progress:
                 self.collisions[r["controller"]] += 1
         self._postfix()
         self.bar.update(1)
+        self.done += 1
+        if self.lines and (self.done >= self.next_line or self.done == self.total):
+            self.next_line = self.done + max(1, self.total // 20)
+            rate = (time.perf_counter() - self.t0) / max(1, self.done - self.start)
+            eta = rate * (self.total - self.done)
+            print(f"sweep {self.name}: {self.done}/{self.total} scenarios, ETA {eta / 60:.1f} min; {self._text()}",
+                  file=sys.stderr, flush=True)
 
     def close(self) -> None:
         self.bar.close()
