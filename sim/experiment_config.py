@@ -341,6 +341,9 @@ class DistanceCBFSpec(_Strict):
     rho_linear: float = Field(default=1e4, ge=0, allow_inf_nan=False)
 
 
+WHOLE_BODY_TYPES = ("hierarchical", "velocity_damper", "distance_cbf")  # the controllers with ``whole_body: true``
+
+
 class ControllerSpec(_Strict):
     """One controller of a safety experiment: its type, potential, weight, gains, thresholds, λ_tar."""
 
@@ -362,7 +365,17 @@ class ControllerSpec(_Strict):
     invariance: dict = Field(default_factory=dict)  # type invariance: constraints, controller, nominal
     velocity_damper: VelocityDamperSpec = Field(default_factory=VelocityDamperSpec)  # type velocity_damper
     distance_cbf: DistanceCBFSpec = Field(default_factory=DistanceCBFSpec)  # type distance_cbf
+    # whole-body coverage (hierarchical, velocity_damper, distance_cbf): every link's closest point to every
+    # object (invariance.measures.whole_body) instead of the control points; distances are then surface to surface
+    whole_body: StrictBool = False
     color: Optional[str] = None
+
+    @model_validator(mode="after")
+    def _whole_body_types(self):
+        if self.whole_body and self.type not in WHOLE_BODY_TYPES:
+            raise ValueError(f"whole_body: not available for a controller of type {self.type!r} "
+                             f"(available for {', '.join(WHOLE_BODY_TYPES)})")
+        return self
 
     @field_validator("potential")
     @classmethod

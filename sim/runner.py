@@ -34,6 +34,7 @@ from invariance.control.protocol import Controller
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.lambda_search import lambda_supremum
 from invariance.measures.manipulability import manipulability
+from invariance.measures.whole_body import WholeBody, body_lambda_supremum
 from modules import assemble, lie
 
 from .experiment_config import (
@@ -119,26 +120,28 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
     return objects, resolved
 
 
-def _supremum(c: ControllerSpec, model, points, robot, cache: dict) -> np.ndarray:
+def _supremum(c: ControllerSpec, model, points, robot, cache: dict, body: WholeBody | None = None) -> np.ndarray:
+    """sup λ1 per control point, or with ``body`` per link (whole_body.body_lambda_supremum)."""
     samples = c.lam_tar.samples if isinstance(c.lam_tar, LambdaTarget) else LambdaTarget().samples
-    key = (c.weight, samples)
+    key = (c.weight, samples, body is not None)
     if key not in cache:
-        cps = ControlPointSet(model, points)
-        cache[key] = lambda_supremum(cps, robot.lower_limits, robot.upper_limits, weight=c.weight, samples=samples)
+        lo, hi = robot.lower_limits, robot.upper_limits
+        cache[key] = (lambda_supremum(ControlPointSet(model, points), lo, hi, weight=c.weight, samples=samples)
+                      if body is None else body_lambda_supremum(body, lo, hi, weight=c.weight, samples=samples))
     return cache[key]
 
 
-def _lam_tar(c: ControllerSpec, model, points, robot, cache: dict):
+def _lam_tar(c: ControllerSpec, model, points, robot, cache: dict, body: WholeBody | None = None):
     if isinstance(c.lam_tar, (int, float)):
         return float(c.lam_tar)
     if isinstance(c.lam_tar, list):
         return np.asarray(c.lam_tar, float)
-    return c.lam_tar.factor * _supremum(c, model, points, robot, cache)
+    return c.lam_tar.factor * _supremum(c, model, points, robot, cache, body)
 
 
-def _mu_threshold(c: ControllerSpec, model, points, robot, cache: dict):
+def _mu_threshold(c: ControllerSpec, model, points, robot, cache: dict, body: WholeBody | None = None):
     if isinstance(c.mu_threshold, RelativeThreshold):
-        return c.mu_threshold.factor * np.sqrt(_supremum(c, model, points, robot, cache))
+        return c.mu_threshold.factor * np.sqrt(_supremum(c, model, points, robot, cache, body))
     return c.mu_threshold
 
 
@@ -163,10 +166,20 @@ def _nominal(c: ControllerSpec, q0):
     return joint_space_nominal(goal, c.nominal.gain, c.nominal.max_speed)
 
 
+def whole_body(c: ControllerSpec, model, robot, spec: ExperimentSpec | None = None) -> WholeBody | None:
+    """The links' collision geometry of a ``whole_body: true`` controller entry (None otherwise)."""
+    if not c.whole_body:
+        return None
+    return WholeBody.from_robot(robot, model, max_objects=max(1, len(spec.objects) if spec else 1))
+
+
 def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_threshold=None,
-                     spec: ExperimentSpec | None = None) -> Controller:
+                     spec: ExperimentSpec | None = None, body: WholeBody | None = None) -> Controller:
     """The controller an experiment's controller entry describes (any of them implements
-    :class:`invariance.control.protocol.Controller`)."""
+    :class:`invariance.control.protocol.Controller`); with ``whole_body: true`` it protects every link
+    (``body``, default :func:`whole_body`) instead of the control points."""
+    if body is None:
+        body = whole_body(c, model, robot, spec)
     if c.type == "invariance":
         from invariance.control.invariance_config import controller_from_config
 
@@ -191,16 +204,17 @@ def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_th
         if c.type == "velocity_damper":
             vd = c.velocity_damper
             return VelocityDamper(model, points, VelocityDamperParams(d_i=vd.d_i, d_s=vd.d_s, xi=vd.xi, rho=vd.rho,
-                                                                      rho_linear=vd.rho_linear, **shared), nominal)
+                                                                      rho_linear=vd.rho_linear, **shared), nominal,
+                                  body=body)
         cb = c.distance_cbf
         return DistanceCBF(model, points, DistanceCBFParams(d_safe=cb.d_safe, alpha=cb.alpha, rho=cb.rho,
-                                                            rho_linear=cb.rho_linear, **shared), nominal)
+                                                            rho_linear=cb.rho_linear, **shared), nominal, body=body)
     params = HierarchicalParams(potential=c.potential, weight=c.weight, k_r=c.k_r, k_p=c.k_p,
                                 v_danger=c.v_danger, v_emergency=c.v_emergency,
-                                mu_threshold=(_mu_threshold(c, model, points, robot, {}) if mu_threshold is None
+                                mu_threshold=(_mu_threshold(c, model, points, robot, {}, body) if mu_threshold is None
                                               else mu_threshold),
                                 lam_tar=lam_tar, k=c.k, gamma=c.gamma, velocity_limits=robot.velocity_limits)
-    return HierarchicalController(model, points, params, nominal=nominal)
+    return HierarchicalController(model, points, params, nominal=nominal, body=body)
 
 
 def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Path | None = None,
@@ -232,9 +246,10 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
     resolved_controllers = []
     quat = lie.quaternion_from_matrix(base[:3, :3])  # x, y, z, w
     for c in spec.controller_specs():
-        lam_tar = _lam_tar(c, model, list(points.values()), robot, lam_cache)
-        mu_th = _mu_threshold(c, model, list(points.values()), robot, lam_cache)
-        controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar, mu_th, spec)
+        body = whole_body(c, model, robot, spec)
+        lam_tar = _lam_tar(c, model, list(points.values()), robot, lam_cache, body)
+        mu_th = _mu_threshold(c, model, list(points.values()), robot, lam_cache, body)
+        controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar, mu_th, spec, body)
         objects, resolved_objects = _build_objects(spec, model, points, q0)
         entry = c.model_dump()
         entry["lam_tar_resolved"] = np.atleast_1d(lam_tar).tolist()
@@ -250,7 +265,8 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
             measurer = Measurer(world, max_distance=spec.max_distance)
             cb = (lambda k, n, t, _l=c.label: progress(_l, k, n, t)) if progress else None
             run_loop(world, objects, controller, spec.duration, recorder, cb, measurer=measurer,
-                     progress_every=max(1, int(0.1 / spec.dt)), columns=_point_columns(list(points)),
+                     progress_every=max(1, int(0.1 / spec.dt)),
+                     columns=_point_columns(list(points) if body is None else list(body.names)),
                      sensor=sensor)
         thresholds: dict[str, Any] = {}
         if c.type == "hierarchical":

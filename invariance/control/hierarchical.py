@@ -63,6 +63,7 @@ from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.manipulability import manipulability
 from invariance.measures.potentials import potential as get_potential
 from invariance.measures.target_direction import _norm, repulsive_direction
+from invariance.measures.whole_body import WholeBody
 from invariance.objects import ObjectState
 
 
@@ -134,10 +135,14 @@ class HierarchicalController:
     command = Command.VELOCITY
 
     def __init__(self, model, points: Sequence[ControlPoint], params: HierarchicalParams,
-                 nominal: Nominal | None = None, cartesian_frame: str | None = None):
+                 nominal: Nominal | None = None, cartesian_frame: str | None = None,
+                 body: WholeBody | None = None):
         if params.v_emergency is not None and np.any(np.asarray(params.v_emergency) <= np.asarray(params.v_danger)):
             raise ConfigurationError(f"v_emergency must exceed v_danger (4.4.51); "
                                      f"got v_emergency={params.v_emergency!r}, v_danger={params.v_danger!r}")
+        self.body = body  # whole-body mode: one moving control point per link (module docstring)
+        if body is not None:
+            points = [ControlPoint(link=int(j), name=name) for j, name in zip(body.links, body.names)]
         self.cps = ControlPointSet(model, points)
         self.params = params
         self.nominal = nominal
@@ -145,6 +150,12 @@ class HierarchicalController:
         self._potential = get_potential(params.potential) if params.potential else None
         self._cartesian_fid = model.getFrameId(cartesian_frame) if cartesian_frame else None
         P = len(points)
+        per_point = {"v_danger": params.v_danger, "v_emergency": params.v_emergency,
+                     "mu_threshold": params.mu_threshold, "lam_tar": params.lam_tar}
+        for key, value in per_point.items():
+            if np.ndim(value) > 0 and np.size(value) not in (1, P):
+                raise ConfigurationError(f"{key}: {np.size(value)} values for {P} control points "
+                                         f"({', '.join(self.names)}); give one value or one per point")
         self._v_d = np.broadcast_to(np.asarray(params.v_danger, float), (P,))
         self._v_e = np.broadcast_to(np.asarray(params.v_emergency, float), (P,))
         self._mu_th = np.broadcast_to(np.asarray(params.mu_threshold, float), (P,))
@@ -165,8 +176,10 @@ class HierarchicalController:
         if bad:
             return np.zeros(n), HierarchicalInfo(0.0, 0.0, np.nan, fault=Fault.NONFINITE_INPUT,
                                                  flags=("nonfinite_input", *bad))
-        state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms
-        pos = state.kin.positions  # (P, 3)
+        normals = None
+        if self.body is None:
+            state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms
+            pos = state.kin.positions  # (P, 3)
         obj = np.array([o.position for o in objects], dtype=float).reshape(-1, 3)
         if obj.size == 0:
             qdot_t = self.nominal(q, dq, t) if self.nominal else np.zeros(n)
@@ -175,7 +188,10 @@ class HierarchicalController:
                 return np.zeros(n), HierarchicalInfo(0.0, 0.0, 0.0, fault=Fault.NONFINITE_OUTPUT,
                                                      flags=("nonfinite_output",))
             return qdot_t, HierarchicalInfo(0.0, 0.0, 0.0)
-        if len(obj) == 1:
+        if self.body is not None:
+            state, x_obj, normals = self._witness_points(q, objects)
+            pos = state.kin.positions
+        elif len(obj) == 1:
             x_obj = obj[0]  # (3,), broadcast against the points
         else:
             x = pos[:, None, :] - obj[None, :, :]  # (P, O, 3)
@@ -195,7 +211,7 @@ class HierarchicalController:
         worst = int(np.argmax(V_r))
         x_rel = pos - x_obj
         if V_r[worst] >= self._v_contact:  # an object at a control point: the emergency response
-            qdot = self._emergency(state, x_rel, V_r)
+            qdot = self._emergency(state, x_rel, V_r, normals)
             return qdot, HierarchicalInfo(1.0, 0.0, float(V_r[worst]), V_r, mu, V_p, state.lam[:, 0], eta,
                                           False, float(mu[worst]), pos, Fault.OBJECT_AT_POINT, ("object_at_point",))
         self._last_rel = x_rel
@@ -212,15 +228,34 @@ class HierarchicalController:
         return qdot, HierarchicalInfo(omega1, omega2, float(V_r[worst]), V_r, mu, V_p, state.lam[:, 0], eta,
                                       projected, float(mu[worst]), pos, fault, flags)
 
-    def _emergency(self, state, x_rel, V_r) -> np.ndarray:
-        """q̇ = -k_r Σ ψᵀJ_v with ψ^i = -V_emerg² d^i at the points in contact (module docstring)."""
+    def _witness_points(self, q, objects):
+        """Whole-body mode: the control points moved to each link's witness point of its nearest object,
+        their manipulability state, the objects' witness points x_obj (L, 3) and the normals n (L, 3).
+
+        x_obj = p - max(d, 0) n, so that x_rel = p - x_obj = d n and V_r = 1/‖x_rel‖ = 1/d (module docstring);
+        in contact (d ≤ 0) x_rel = 0: V_r is at its cap, the emergency response, along n."""
+        assert self.body is not None
+        w = self.body.evaluate(q, objects)
+        li = np.arange(len(w.links))
+        k = w.nearest()
+        p, n, d = w.robot_points[li, k], w.normal[li, k], w.distance[li, k]
+        self.cps.set_local_positions(self.body.local(li, p))
+        state = manipulability(self.cps, q, weight=self.params.weight)
+        x_obj = state.kin.positions - np.maximum(d, 0.0)[:, None] * n
+        return state, x_obj, n
+
+    def _emergency(self, state, x_rel, V_r, normals=None) -> np.ndarray:
+        """q̇ = -k_r Σ ψᵀJ_v with ψ^i = -V_emerg² d^i at the points in contact (module docstring); in
+        whole-body mode d^i is the link's normal n^i (known also in penetration)."""
         contact = V_r >= self._v_contact
         dist = np.maximum(_norm(x_rel), 1e-12)
         psi = -x_rel / (dist**3)[:, None]  # (4.4.43)
         last = self._last_rel
         for i in np.flatnonzero(contact):
             d = np.array([-1.0, 0.0, 0.0])  # the UNDEFINED rule's u_tar = (1, 0, 0), reversed
-            if last is not None:
+            if normals is not None:
+                d = normals[i]
+            elif last is not None:
                 r = float(np.linalg.norm(last[i]))
                 if np.isfinite(r) and r > CONTACT_DISTANCE:
                     d = last[i] / r

@@ -129,6 +129,19 @@ class ControlPointSet:
     def __len__(self) -> int:
         return len(self.points)
 
+    def set_local_positions(self, local: np.ndarray) -> None:
+        """Move the points on their links: ``local`` (P, 3) in the frames of their parent joints (the
+        moving control points of :mod:`invariance.measures.whole_body`, placed anew every step). The
+        parent joints, and so the supports, stay; the compiled manipulability kernels take the new offsets
+        as inputs (no rebuild)."""
+        local = np.array(local, dtype=float)
+        if local.shape != self.local_positions.shape:
+            raise ControlPointError(f"set_local_positions: expected {self.local_positions.shape}, got {local.shape}")
+        self.local_positions = local
+        for kern in self._kernels.values():
+            if hasattr(kern, "set_offsets"):
+                kern.set_offsets(local)
+
     def kinematics(self, q: np.ndarray) -> PointKinematics:
         """Forward kinematics, point Jacobians and their exact derivatives, one Pinocchio pass."""
         model, data = self.model, self.data

@@ -94,6 +94,11 @@ class ManipulabilityKernel:
             self._buf[o + n + 1:o + n + 4] = cps.local_positions[p]
             self._buf[o + n + 4:o + npp] = cps.support[p]
 
+    def set_offsets(self, local: np.ndarray) -> None:
+        """Write new point offsets (P, 3), in the frames of the points' parent joints, into the input buffer."""
+        n, nr, npp = self.n, self._nr, self.n + 1 + 3 + self.n
+        self._buf[nr:nr + self.P * npp].reshape(self.P, npp)[:, n + 1:n + 4] = local
+
     def _robot_function(self, model, cps, dynamic: bool) -> ca.Function:
         """[q(, M⁻¹)] -> frames (R column-major, p; joint 0 = zeros) 12(n+1), ω (3n), v (3n)[, W (n²), ∂M (n³)]."""
         n = model.nv

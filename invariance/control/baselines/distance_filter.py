@@ -75,6 +75,7 @@ from invariance.control.protocol import Command, Nominal, Signal
 from invariance.control.qp import OsqpCorrection, QPResult, SolveStatus
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint, ControlPointSet
+from invariance.measures.whole_body import WholeBody
 from invariance.objects import ObjectState
 
 
@@ -152,15 +153,20 @@ class DistanceFilter:
     name = "distance_filter"
 
     def __init__(self, model, points: Sequence[ControlPoint], params: FilterParams,
-                 nominal: Nominal | None = None):
+                 nominal: Nominal | None = None, body: WholeBody | None = None):
         params.check(type(self).__name__)
         self.params = params
-        self.cps = ControlPointSet(model, points)
-        self.names = [p.name or f"cp{i}" for i, p in enumerate(points)]
+        self.body = body  # whole-body mode: the links' witness points instead of ``points``
+        if body is None:
+            self.cps: ControlPointSet | None = ControlPointSet(model, points)
+            self.names = [p.name or f"cp{i}" for i, p in enumerate(points)]
+        else:
+            self.cps = None
+            self.names = list(body.names)
         self.nominal = nominal
-        n = self.cps.n
+        n = model.nv
         self.n = n
-        self.max_rows = len(points) * int(params.max_objects)
+        self.max_rows = len(self.names) * int(params.max_objects)
         vel = np.full(n, np.inf) if params.velocity_limits is None else np.asarray(params.velocity_limits, float)
         if vel.shape != (n,):
             raise ConfigurationError(f"{type(self).__name__}: velocity_limits has {vel.size} values, the robot "
@@ -187,6 +193,9 @@ class DistanceFilter:
         q = np.asarray(q, float)
         n = self.n
         qdot_nom = np.zeros(n) if self.nominal is None else np.asarray(self.nominal(q, dq, t), float)
+        if self.body is not None:
+            return self._step_rows(qdot_nom, *self._witness_rows(q, objects))
+        assert self.cps is not None  # set whenever body is None
         kin = self.cps.kinematics(q)
         pos, Jv = kin.positions, kin.jacobians[:, 3:]  # (P, 3), (P, 3, n)
         P = len(pos)
@@ -202,6 +211,27 @@ class DistanceFilter:
         d = dist - r[None, :]
         a = np.einsum("pki,pij->pkj", nrm, Jv)  # nᵀJ_v, (P, K, n)
         n_vo = np.einsum("pki,ki->pk", nrm, V)  # nᵀẋ_o
+        return self._step_rows(qdot_nom, pos, d, a, n_vo)
+
+    def _witness_rows(self, q: np.ndarray, objects: Sequence[ObjectState]):
+        """Whole-body mode: (the links' nearest witness points (L, 3), d, nᵀJ_v, nᵀẋ_o) of every (link, object)
+        pair (:mod:`invariance.measures.whole_body`); without objects the points are NaN and d is (L, 0)."""
+        assert self.body is not None
+        w = self.body.evaluate(q, objects)
+        L = len(w.links)
+        if not objects:
+            return np.full((L, 3), np.nan), w.distance, np.zeros((L, 0, self.n)), np.zeros((L, 0))
+        V = np.array([o.velocity for o in objects], float)
+        n_vo = np.einsum("lki,ki->lk", w.normal, V)  # nᵀẋ_o
+        return w.robot_points[np.arange(L), w.nearest()], w.distance, w.rows, n_vo
+
+    def _step_rows(self, qdot_nom: np.ndarray, pos: np.ndarray, d: np.ndarray, a: np.ndarray,
+                   n_vo: np.ndarray) -> tuple[np.ndarray, DistanceFilterInfo]:
+        """The rows nᵀJ_v q̇ + s ≥ nᵀẋ_o + β(d) of the pairs (P, K) the filter selects, and the QP."""
+        P = len(pos)
+        if d.shape[1] == 0:
+            return self._clip(qdot_nom), DistanceFilterInfo(np.full(P, np.inf), np.full(P, np.nan), pos, 0,
+                                                           math.nan, 0.0, SolveStatus.SOLVED.value, 0, 0.0)
         auth = np.linalg.norm(a, axis=-1)  # (P, K)
         near = np.argmin(d, axis=1)
         idx = np.arange(P)
