@@ -181,13 +181,30 @@ Trajectory = Annotated[Union[StaticTraj, LineTraj, ApproachTraj, SingularApproac
 
 
 class ObjectSpec(_Strict):
-    """An object: its name, shape (sphere or box, with radius or size) and trajectory."""
+    """An object: its name, shape (sphere or box, with radius or size; or a capsule, e.g. a forearm:
+    ``radius``, segment ``length`` and ``axis``, default z, :class:`sim.objects.Capsule`) and trajectory."""
 
     name: str
-    shape: Literal["sphere", "box"] = "sphere"
+    shape: Literal["sphere", "box", "capsule"] = "sphere"
     radius: PositiveLength = 0.05
     size: Optional[Size3] = None
+    length: Optional[PositiveLength] = None  # capsule only: the length of its segment [m]
+    axis: Optional[Vec3] = None  # capsule only: the direction of its segment (world frame), default (0, 0, 1)
     trajectory: Trajectory
+
+    @model_validator(mode="after")
+    def _capsule_keys(self):
+        if self.shape == "capsule":
+            if self.length is None:
+                raise _located_error(("length",), "a capsule needs its length", None)
+            if self.axis is not None and not any(self.axis):
+                raise _located_error(("axis",), "the axis of a capsule must be non-zero", list(self.axis))
+        else:
+            for key in ("length", "axis"):
+                if getattr(self, key) is not None:
+                    raise _located_error((key,), f"{key} is a key of a capsule, not of a {self.shape}",
+                                         getattr(self, key))
+        return self
 
 
 class NominalSpec(_Strict):

@@ -1,4 +1,4 @@
-"""Objects (spheres, boxes) and their scripted trajectories.
+"""Objects (spheres, boxes, capsules) and their scripted trajectories.
 
 A trajectory gives, at time t, the object's position, velocity and acceleration (a
 :class:`~invariance.objects.ObjectState`): exactly what a controller is allowed to know about the object. The
@@ -34,7 +34,9 @@ from typing import Callable, Protocol, Sequence, Union
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from invariance.measures.body_geometry import rotation_z_to
 from invariance.objects import ObjectState
+from modules import lie
 
 
 def _vec3(x, name: str) -> np.ndarray:
@@ -74,7 +76,26 @@ class Box:
         object.__setattr__(self, "half_extents", he)
 
 
-Shape = Union[Sphere, Box]
+@dataclass(frozen=True)
+class Capsule:
+    """A capsule (e.g. a forearm): the points within ``radius`` [m] of a segment of ``length`` [m] along
+    the unit ``axis`` (world frame), centred on the object position."""
+
+    radius: float
+    length: float
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        _positive(self.radius, "radius")
+        _positive(self.length, "length")
+        a = _vec3(self.axis, "axis")
+        n = float(np.linalg.norm(a))
+        if n == 0:
+            raise ValueError("axis: must be non-zero")
+        object.__setattr__(self, "axis", tuple(float(v) for v in a / n))
+
+
+Shape = Union[Sphere, Box, Capsule]
 
 
 # ---------------------------------------------------------------------------- states
@@ -270,7 +291,8 @@ class Waypoints:
 # ---------------------------------------------------------------------------- objects
 @dataclass(frozen=True)
 class SimObject:
-    """A named object: a shape following a trajectory (orientation fixed, quaternion x, y, z, w)."""
+    """A named object: a shape following a trajectory (orientation fixed, quaternion x, y, z, w; a
+    capsule's orientation is its axis: the rotation taking z to it, whatever ``orientation`` says)."""
 
     name: str
     shape: Shape
@@ -278,11 +300,18 @@ class SimObject:
     color: tuple[float, float, float, float] = (0.9, 0.2, 0.2, 0.7)
     orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
 
+    def __post_init__(self) -> None:
+        if isinstance(self.shape, Capsule):
+            R = rotation_z_to(np.asarray(self.shape.axis, float))
+            object.__setattr__(self, "orientation", tuple(float(v) for v in lie.quaternion_from_matrix(R)))
+
     @property
     def radius(self) -> float:
         """Radius of the sphere bounding the shape [m]."""
         if isinstance(self.shape, Sphere):
             return self.shape.radius
+        if isinstance(self.shape, Capsule):
+            return self.shape.radius + 0.5 * self.shape.length
         return float(np.linalg.norm(self.shape.half_extents))
 
     def state(self, t: float) -> ObjectState:

@@ -50,7 +50,7 @@ from .experiment_result import ExperimentResult
 from .joint_control.servo import JointServo
 from .loop import run_loop
 from .measurements import Measurer
-from .objects import Approach, Box, Line, SimObject, Sphere, Static, Trajectory, Waypoints
+from .objects import Approach, Box, Capsule, Line, SimObject, Sphere, Static, Trajectory, Waypoints
 from .recorder import Recorder
 from .sensing import ObjectSensor, SensorParams
 from .world import World
@@ -114,7 +114,12 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
                 start = np.asarray(tr.start, float) if tr.start is not None else target + np.asarray(tr.start_offset)
                 entry["trajectory"]["resolved_start"] = start.tolist()
                 traj = Approach(start, target, tr.speed, tr.stop_distance, tr.t_start)
-        shape = Sphere(o.radius) if o.shape == "sphere" else Box(o.size or (2 * o.radius,) * 3)
+        shape: Sphere | Box | Capsule
+        if o.shape == "capsule":
+            assert o.length is not None  # required by the schema
+            shape = Capsule(o.radius, o.length, o.axis or (0.0, 0.0, 1.0))
+        else:
+            shape = Sphere(o.radius) if o.shape == "sphere" else Box(o.size or (2 * o.radius,) * 3)
         objects.append(SimObject(o.name, shape, traj))
         resolved.append(entry)
     return objects, resolved
@@ -247,13 +252,15 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
     quat = lie.quaternion_from_matrix(base[:3, :3])  # x, y, z, w
     for c in spec.controller_specs():
         body = whole_body(c, model, robot, spec)
-        lam_tar = _lam_tar(c, model, list(points.values()), robot, lam_cache, body)
-        mu_th = _mu_threshold(c, model, list(points.values()), robot, lam_cache, body)
+        # a whole-body controller without a preparatory potential uses neither: no λ search over its links
+        used = body is None or (c.type == "hierarchical" and c.potential is not None)
+        lam_tar = _lam_tar(c, model, list(points.values()), robot, lam_cache, body) if used else 1.0
+        mu_th = _mu_threshold(c, model, list(points.values()), robot, lam_cache, body) if used else 1.0
         controller = build_controller(c, model, list(points.values()), robot, q0, lam_tar, mu_th, spec, body)
         objects, resolved_objects = _build_objects(spec, model, points, q0)
         entry = c.model_dump()
-        entry["lam_tar_resolved"] = np.atleast_1d(lam_tar).tolist()
-        entry["mu_threshold_resolved"] = np.atleast_1d(mu_th).tolist()
+        entry["lam_tar_resolved"] = np.atleast_1d(lam_tar).tolist() if used else None
+        entry["mu_threshold_resolved"] = np.atleast_1d(mu_th).tolist() if used else None
         resolved_controllers.append(entry)
         recorder = Recorder(spec.dt)
         with World(urdf, base_position=base[:3, 3], base_orientation=quat, dt=spec.dt, mode=spec.mode,

@@ -70,7 +70,7 @@ from numpy.typing import ArrayLike
 from invariance.objects import ObjectState
 
 from .errors import ExperimentError
-from .objects import Box, SimObject, Sphere
+from .objects import Box, Capsule, SimObject, Sphere
 
 log = logging.getLogger(__name__)
 
@@ -452,6 +452,10 @@ class World:
             he = list(shape.half_extents)
             col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=he, physicsClientId=c)
             vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=he, rgbaColor=list(obj.color), physicsClientId=c)
+        elif isinstance(shape, Capsule):  # along its local z, turned onto its axis by obj.orientation
+            col = pb.createCollisionShape(pb.GEOM_CAPSULE, radius=shape.radius, height=shape.length, physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_CAPSULE, radius=shape.radius, length=shape.length,
+                                       rgbaColor=list(obj.color), physicsClientId=c)
         else:
             raise SimError(f"object {obj.name!r}: unsupported shape {shape!r}")
         state = obj.state(self.time)

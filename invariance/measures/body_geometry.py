@@ -80,7 +80,7 @@ def robot_geometry(robot, model: pin.Model | None = None) -> pin.GeometryModel:
 _Z = np.array([0.0, 0.0, 1.0])
 
 
-def _rotation_z_to(axis: np.ndarray) -> np.ndarray:
+def rotation_z_to(axis: np.ndarray) -> np.ndarray:
     """A rotation taking z to the unit vector ``axis`` (about z × axis, by the angle between them)."""
     v = np.cross(_Z, axis)
     s, c = float(np.linalg.norm(v)), float(_Z @ axis)
@@ -106,7 +106,7 @@ def object_shape(key: tuple[Any, ...]) -> tuple[coal.ShapeBase, np.ndarray]:
     if key[0] == "box":
         return coal.Box(*(2.0 * v for v in key[1])), np.eye(3)
     if key[0] == "capsule":
-        return coal.Capsule(key[1], key[2]), _rotation_z_to(np.asarray(key[3], float))
+        return coal.Capsule(key[1], key[2]), rotation_z_to(np.asarray(key[3], float))
     return coal.Sphere(key[1]), np.eye(3)
 
 

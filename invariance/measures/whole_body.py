@@ -12,7 +12,9 @@ links lumped into the joint that moves them); it is named ``link{j_l}`` as the 1
 Per step (:meth:`WholeBody.evaluate`): one ``computeJointJacobians`` pass (link poses and world
 screws), ``updateGeometryPlacements``, the objects' poses written into the geometry data, and one
 ``pinocchio.computeDistances`` call for all (primitive, object) pairs (coal: analytic for
-sphere/capsule pairs, GJK/EPA otherwise, at ``gjk_tolerance`` = 1e-9). For link l and object k, with
+sphere/capsule pairs, GJK/EPA otherwise, GJK stopped at an absolute duality gap of 1e-12: its
+distances are then smooth enough in q for finite differences at ε = 1e-6, where coal's default
+relative rule leaves ~1e-9 of noise). For link l and object k, with
 A_l(q) the link's geometry (the union of its primitives) and B_k the object's,
 
     d_lk(q) = min_{a ∈ A_l(q), b ∈ B_k} ‖a - b‖        (signed: minus the penetration depth when they overlap)
@@ -50,6 +52,7 @@ from __future__ import annotations
 from functools import cached_property
 from typing import Sequence
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -57,7 +60,7 @@ from invariance.errors import ConfigurationError
 from invariance.measures.body_geometry import extreme_points, object_shape, robot_geometry, shape_key
 from invariance.objects import ObjectState
 
-GJK_TOLERANCE = 1e-9  # [m] coal's GJK tolerance for the pairs without an analytic distance
+GJK_TOLERANCE = 1e-12  # coal's GJK stopping rule for the pairs without an analytic distance: absolute duality gap
 NORMAL_FLOOR = 1e-12  # [m] |d| below this: the normal is coal's, not (p - o)/d
 
 
@@ -178,6 +181,8 @@ class WholeBody:
                 gm.addCollisionPair(pin.CollisionPair(g, G + k))
         gd = pin.GeometryData(gm)
         for req in gd.distanceRequests:
+            req.gjk_convergence_criterion = coal.GJKConvergenceCriterion.DualityGap
+            req.gjk_convergence_criterion_type = coal.GJKConvergenceCriterionType.Absolute
             req.gjk_tolerance = GJK_TOLERANCE
         self._gm, self._gd = gm, gd
         res = [gd.distanceResults[i] for i in range(len(gm.collisionPairs))]
