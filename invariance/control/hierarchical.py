@@ -18,6 +18,24 @@ One call per control step, all n_c control points at once:
   q̇ = (1 - ω1) q̇_t + ω1 (I - J⁺J) q̇_a (4.4.49, Cartesian nominal task with task relaxation).
 The result is scaled down uniformly if it exceeds the joint velocity limits.
 
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
+``whole_body: true``): one moving control point per link l instead of the given points, placed every
+step at the link's witness point p_l of its nearest object (signed surface distance d_l, normal n_l
+from the object to the link), with the object's point taken as x_obj^l = p_l - max(d_l, 0) n_l. So
+x_rel^l = d_l n_l, and every term above is evaluated there unchanged:
+
+    V_r^l = 1/‖x_rel^l‖ = 1/d_l,   ∂V_r^l/∂q = ψᵀ J_v(p_l) = -n_lᵀJ_v(p_l)/d_l²,   u_tar^l = n_l,
+
+exact for V_r by the envelope theorem (∂d/∂q = nᵀJ_v(p), :mod:`invariance.measures.whole_body`);
+the manipulability A, the preparatory potential and μ are those of the material point at p_l
+(:meth:`~invariance.measures.control_points.ControlPointSet.set_local_positions`), and ∂u_tar/∂q
+(4.4.46)-(4.4.47) is that of a point object at the object's witness point (the curvature of the two
+surfaces at the witnesses is not modelled: exact for point objects, an over-estimate of the turning
+of u_tar for a sphere of radius r, by (d + r)/d). The thresholds v_danger, v_emergency then bound
+1/(surface distance); λ_tar and a relative μ_threshold are resolved over each link's geometry
+(:func:`~invariance.measures.whole_body.body_lambda_supremum`). In contact (d_l ≤ CONTACT_DISTANCE)
+the emergency response below acts along d^l = n_l, which coal gives also in penetration.
+
 Input contract (:mod:`invariance.control.protocol`): q, q̇ of any shape but (n,) raise
 :class:`~invariance.errors.InputShapeError`. Safe commands, recorded in the ``fault`` column
 (:class:`~invariance.control.protocol.Fault`) and ``HierarchicalInfo.flags``:

@@ -26,6 +26,20 @@ exact: s = 0 whenever the rows and bounds can be met with multipliers below ρ�
 when its violation by q̇_nom is below ρ₁‖nᵀJ_v‖²), so feasible rows hold as hard constraints.
 ρ₁ = 0 gives the purely quadratic slack.
 
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
+``whole_body: true``): the pairs are (link l, object o) instead of (control point, object), with
+d the signed surface-to-surface distance of the link's collision geometry to the object, n the unit
+normal from the object to the link at the witness points and J_v the Jacobian of the link's witness
+point p_lo (a moving control point), so by the envelope theorem the rows are exact first-order
+conditions on the true distance of convex shapes:
+
+    ḋ_lo = n_loᵀ(J_v(p_lo) q̇ - ẋ_o) ≥ β(d_lo) - s
+
+(the same QP, ``max_rows`` = L · ``max_objects``, ``cp_*`` fields per link, ``cp_pos`` the nearest
+witness point of each link). d_s and d_safe are then margins between surfaces, not from a point:
+d_s = 0.05 m keeps 5 cm between every link and the object. The fixed points are not used then (a
+point inside a link is never closer to an object than the link's surface).
+
 Solver: one :class:`~invariance.control.qp.OsqpCorrection` (OSQP, set up once for at most
 ``max_rows`` = P · ``max_objects`` rows, then only ``update`` + warm-started ``solve``) in the
 variables U = (q̇, s) with the weights W = diag(1, ..., 1, 2ρ, ..., 2ρ): its objective
