@@ -21,7 +21,13 @@ A_l(q) the link's geometry (the union of its primitives) and B_k the object's,
 
 is the minimum over the link's primitives; the witness points p_lk ∈ A_l (on the link) and
 o_lk ∈ B_k (on the object) attain it, and n_lk = (p_lk - o_lk)/d_lk is the unit normal from the object
-to the link (for d ≤ 0 it is minus coal's normal, which still points out of the object).
+to the link, minus coal's normal (o = p + d·normal_coal, for either sign of d). Accuracy
+(tests/invariance/test_whole_body.py, tests/sim/test_whole_body_oracle.py): sphere objects against
+cylinders are coal's analytic distance, exact to 1e-15, overlapping or not, as long as the sphere's
+centre is outside the link; with the centre inside a cylinder coal's depth ignores the caps (too
+deep; the sign, and so contact, is right) and on its axis coal gives no normal (then n points from
+the object's centre to the primitive's). Against PyBullet on the same URDF geometry: faces agree to
+3e-5 m (PyBullet's GJK; median 3e-12), edges within PyBullet's 1 mm collision margin.
 
 The moving control point is p_lk: a point of link l at this step, whose Jacobian (rows (ω, v),
 world-aligned axes at the point, as :mod:`invariance.measures.control_points`) is
@@ -61,7 +67,7 @@ from invariance.measures.body_geometry import extreme_points, object_shape, robo
 from invariance.objects import ObjectState
 
 GJK_TOLERANCE = 1e-12  # coal's GJK stopping rule for the pairs without an analytic distance: absolute duality gap
-NORMAL_FLOOR = 1e-12  # [m] |d| below this: the normal is coal's, not (p - o)/d
+NORMAL_FLOOR = 1e-12  # [m] |d| or ‖p - o‖ below this: the normal is not (p - o)/d (_fallback_normal)
 
 
 class Witnesses:
@@ -206,6 +212,16 @@ class WholeBody:
                     (gd.activateCollisionPair if k < K else gd.deactivateCollisionPair)(k * G + g)
             self._active = K
 
+    def _fallback_normal(self, result, primitive: int, x_obj: np.ndarray) -> np.ndarray:
+        """n where (p - o)/d is undefined: minus coal's normal if it has one, else the unit vector from the
+        object's position to the primitive's centre, else z."""
+        n = -np.asarray(result.normal, float)
+        if np.linalg.norm(n) > 0.5:
+            return n
+        n = np.asarray(self._gd.oMg[primitive].translation) - x_obj
+        r = float(np.linalg.norm(n))
+        return n / r if r > NORMAL_FLOOR else np.array([0.0, 0.0, 1.0])
+
     # ------------------------------------------------------------------ one step
     def evaluate(self, q: np.ndarray, objects: Sequence[ObjectState]) -> Witnesses:
         """The :class:`Witnesses` of every (link, object) pair at q (module docstring)."""
@@ -231,11 +247,12 @@ class WholeBody:
         p1, p2 = self._p1, self._p2
         P = np.array([p1[i]() for i in pairs]).reshape(L, K, 3)
         O = np.array([p2[i]() for i in pairs]).reshape(L, K, 3)
-        small = np.abs(d) <= NORMAL_FLOOR
-        nrm = (P - O) / np.where(small, 1.0, d)[..., None]
-        if small.any():
+        diff = P - O
+        small = (np.abs(d) <= NORMAL_FLOOR) | (np.linalg.norm(diff, axis=-1) <= NORMAL_FLOOR)
+        nrm = diff / np.where(small, 1.0, d)[..., None]
+        if small.any():  # touching, or coal gave one point for both (a sphere's centre on a cylinder's axis)
             for i, (l, k) in zip(pairs[small.ravel()], np.argwhere(small)):
-                nrm[l, k] = -np.asarray(res[i].normal)
+                nrm[l, k] = self._fallback_normal(res[i], int(best[l, k]), objects[k].position)
         nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
         return Witnesses(self.links, self.names, d, nrm, P, O, best, data.J.copy(), self.support)
 

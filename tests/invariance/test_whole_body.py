@@ -146,6 +146,22 @@ def test_witness_jacobian_is_pinocchios_at_the_point(indy):
     np.testing.assert_allclose(np.linalg.norm(w.normal, axis=-1), 1.0, atol=1e-14)
 
 
+def test_a_sphere_centred_in_a_link_has_a_normal(indy):
+    """A ball centred on the axis of link 2's cylinder: overlapping (d < 0), coal gives one point for
+    both witnesses and no normal; n is then a finite unit vector from the ball's centre to the cylinder's."""
+    robot, model, body = indy
+    q = np.radians([10, -30, 60, 20, 40, -10])
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    g = next(i for i, gg in enumerate(body._robot) if gg.parentJoint == 2)
+    M = data.oMi[2] * body._robot[g].placement
+    c = M.translation + 0.01 * M.rotation[:, 2]  # on the cylinder's axis, 1 cm from its centre
+    w = body.evaluate(q, [ObjectState(c, radius=0.05)])
+    assert w.distance[1, 0] < -0.05
+    np.testing.assert_allclose(w.robot_points[1, 0], w.object_points[1, 0], atol=1e-12)  # coal: one point
+    np.testing.assert_allclose(w.normal[1, 0], -M.rotation[:, 2], atol=1e-12)  # towards the cylinder's centre
+
+
 def test_object_slots_follow_count_and_shape(indy):
     """Fewer, more or differently shaped objects than the slots: the same distances as a fresh body."""
     robot, model, body = indy
