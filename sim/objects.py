@@ -34,7 +34,6 @@ from typing import Callable, Protocol, Sequence, Union
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from invariance.measures.body_geometry import rotation_z_to
 from invariance.objects import ObjectState
 from modules import lie
 
@@ -302,6 +301,8 @@ class SimObject:
 
     def __post_init__(self) -> None:
         if isinstance(self.shape, Capsule):
+            from invariance.measures.body_geometry import rotation_z_to  # (coal only where capsules are used)
+
             R = rotation_z_to(np.asarray(self.shape.axis, float))
             object.__setattr__(self, "orientation", tuple(float(v) for v in lie.quaternion_from_matrix(R)))
 

@@ -23,7 +23,7 @@ import dataclasses
 import logging
 import tempfile
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -34,7 +34,6 @@ from invariance.control.protocol import Controller
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.lambda_search import lambda_supremum
 from invariance.measures.manipulability import manipulability
-from invariance.measures.whole_body import WholeBody, body_lambda_supremum
 from modules import assemble, lie
 
 from .experiment_config import (
@@ -54,6 +53,9 @@ from .objects import Approach, Box, Capsule, Line, SimObject, Sphere, Static, Tr
 from .recorder import Recorder
 from .sensing import ObjectSensor, SensorParams
 from .world import World
+
+if TYPE_CHECKING:  # coal is imported only for whole-body controllers
+    from invariance.measures.whole_body import WholeBody
 
 log = logging.getLogger(__name__)
 
@@ -131,6 +133,8 @@ def _supremum(c: ControllerSpec, model, points, robot, cache: dict, body: WholeB
     key = (c.weight, samples, body is not None)
     if key not in cache:
         lo, hi = robot.lower_limits, robot.upper_limits
+        if body is not None:
+            from invariance.measures.whole_body import body_lambda_supremum
         cache[key] = (lambda_supremum(ControlPointSet(model, points), lo, hi, weight=c.weight, samples=samples)
                       if body is None else body_lambda_supremum(body, lo, hi, weight=c.weight, samples=samples))
     return cache[key]
@@ -175,6 +179,8 @@ def whole_body(c: ControllerSpec, model, robot, spec: ExperimentSpec | None = No
     """The links' collision geometry of a ``whole_body: true`` controller entry (None otherwise)."""
     if not c.whole_body:
         return None
+    from invariance.measures.whole_body import WholeBody
+
     return WholeBody.from_robot(robot, model, max_objects=max(1, len(spec.objects) if spec else 1))
 
 

@@ -62,7 +62,7 @@ Input contract (:mod:`invariance.control.protocol`): q, q̇ of any shape but (n,
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -81,8 +81,10 @@ from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.manipulability import manipulability
 from invariance.measures.potentials import potential as get_potential
 from invariance.measures.target_direction import _norm, repulsive_direction
-from invariance.measures.whole_body import WholeBody
 from invariance.objects import ObjectState
+
+if TYPE_CHECKING:  # coal is imported only where a WholeBody is built
+    from invariance.measures.whole_body import WholeBody
 
 
 @dataclass(frozen=True)

@@ -81,7 +81,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -89,8 +89,10 @@ from invariance.control.protocol import Command, Nominal, Signal
 from invariance.control.qp import OsqpCorrection, QPResult, SolveStatus
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint, ControlPointSet
-from invariance.measures.whole_body import WholeBody
 from invariance.objects import ObjectState
+
+if TYPE_CHECKING:  # coal is imported only where a WholeBody is built
+    from invariance.measures.whole_body import WholeBody
 
 
 def _check_positive(owner: str, **values: float) -> None:
