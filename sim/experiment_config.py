@@ -181,13 +181,30 @@ Trajectory = Annotated[Union[StaticTraj, LineTraj, ApproachTraj, SingularApproac
 
 
 class ObjectSpec(_Strict):
-    """An object: its name, shape (sphere or box, with radius or size) and trajectory."""
+    """An object: its name, shape (sphere or box, with radius or size; or a capsule, e.g. a forearm:
+    ``radius``, segment ``length`` and ``axis``, default z, :class:`sim.objects.Capsule`) and trajectory."""
 
     name: str
-    shape: Literal["sphere", "box"] = "sphere"
+    shape: Literal["sphere", "box", "capsule"] = "sphere"
     radius: PositiveLength = 0.05
     size: Optional[Size3] = None
+    length: Optional[PositiveLength] = None  # capsule only: the length of its segment [m]
+    axis: Optional[Vec3] = None  # capsule only: the direction of its segment (world frame), default (0, 0, 1)
     trajectory: Trajectory
+
+    @model_validator(mode="after")
+    def _capsule_keys(self):
+        if self.shape == "capsule":
+            if self.length is None:
+                raise _located_error(("length",), "a capsule needs its length", None)
+            if self.axis is not None and not any(self.axis):
+                raise _located_error(("axis",), "the axis of a capsule must be non-zero", list(self.axis))
+        else:
+            for key in ("length", "axis"):
+                if getattr(self, key) is not None:
+                    raise _located_error((key,), f"{key} is a key of a capsule, not of a {self.shape}",
+                                         getattr(self, key))
+        return self
 
 
 class NominalSpec(_Strict):
@@ -341,6 +358,9 @@ class DistanceCBFSpec(_Strict):
     rho_linear: float = Field(default=1e4, ge=0, allow_inf_nan=False)
 
 
+WHOLE_BODY_TYPES = ("hierarchical", "velocity_damper", "distance_cbf")  # the controllers with ``whole_body: true``
+
+
 class ControllerSpec(_Strict):
     """One controller of a safety experiment: its type, potential, weight, gains, thresholds, λ_tar."""
 
@@ -362,7 +382,17 @@ class ControllerSpec(_Strict):
     invariance: dict = Field(default_factory=dict)  # type invariance: constraints, controller, nominal
     velocity_damper: VelocityDamperSpec = Field(default_factory=VelocityDamperSpec)  # type velocity_damper
     distance_cbf: DistanceCBFSpec = Field(default_factory=DistanceCBFSpec)  # type distance_cbf
+    # whole-body coverage (hierarchical, velocity_damper, distance_cbf): every link's closest point to every
+    # object (invariance.measures.whole_body) instead of the control points; distances are then surface to surface
+    whole_body: StrictBool = False
     color: Optional[str] = None
+
+    @model_validator(mode="after")
+    def _whole_body_types(self):
+        if self.whole_body and self.type not in WHOLE_BODY_TYPES:
+            raise ValueError(f"whole_body: not available for a controller of type {self.type!r} "
+                             f"(available for {', '.join(WHOLE_BODY_TYPES)})")
+        return self
 
     @field_validator("potential")
     @classmethod

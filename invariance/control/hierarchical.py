@@ -18,6 +18,24 @@ One call per control step, all n_c control points at once:
   q̇ = (1 - ω1) q̇_t + ω1 (I - J⁺J) q̇_a (4.4.49, Cartesian nominal task with task relaxation).
 The result is scaled down uniformly if it exceeds the joint velocity limits.
 
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
+``whole_body: true``): one moving control point per link l instead of the given points, placed every
+step at the link's witness point p_l of its nearest object (signed surface distance d_l, normal n_l
+from the object to the link), with the object's point taken as x_obj^l = p_l - max(d_l, 0) n_l. So
+x_rel^l = d_l n_l, and every term above is evaluated there unchanged:
+
+    V_r^l = 1/‖x_rel^l‖ = 1/d_l,   ∂V_r^l/∂q = ψᵀ J_v(p_l) = -n_lᵀJ_v(p_l)/d_l²,   u_tar^l = n_l,
+
+exact for V_r by the envelope theorem (∂d/∂q = nᵀJ_v(p), :mod:`invariance.measures.whole_body`);
+the manipulability A, the preparatory potential and μ are those of the material point at p_l
+(:meth:`~invariance.measures.control_points.ControlPointSet.set_local_positions`), and ∂u_tar/∂q
+(4.4.46)-(4.4.47) is that of a point object at the object's witness point (the curvature of the two
+surfaces at the witnesses is not modelled: exact for point objects, an over-estimate of the turning
+of u_tar for a sphere of radius r, by (d + r)/d). The thresholds v_danger, v_emergency then bound
+1/(surface distance); λ_tar and a relative μ_threshold are resolved over each link's geometry
+(:func:`~invariance.measures.whole_body.body_lambda_supremum`). In contact (d_l ≤ CONTACT_DISTANCE)
+the emergency response below acts along d^l = n_l, which coal gives also in penetration.
+
 Input contract (:mod:`invariance.control.protocol`): q, q̇ of any shape but (n,) raise
 :class:`~invariance.errors.InputShapeError`. Safe commands, recorded in the ``fault`` column
 (:class:`~invariance.control.protocol.Fault`) and ``HierarchicalInfo.flags``:
@@ -44,7 +62,7 @@ Input contract (:mod:`invariance.control.protocol`): q, q̇ of any shape but (n,
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -64,6 +82,9 @@ from invariance.measures.manipulability import manipulability
 from invariance.measures.potentials import potential as get_potential
 from invariance.measures.target_direction import _norm, repulsive_direction
 from invariance.objects import ObjectState
+
+if TYPE_CHECKING:  # coal is imported only where a WholeBody is built
+    from invariance.measures.whole_body import WholeBody
 
 
 @dataclass(frozen=True)
@@ -134,10 +155,14 @@ class HierarchicalController:
     command = Command.VELOCITY
 
     def __init__(self, model, points: Sequence[ControlPoint], params: HierarchicalParams,
-                 nominal: Nominal | None = None, cartesian_frame: str | None = None):
+                 nominal: Nominal | None = None, cartesian_frame: str | None = None,
+                 body: WholeBody | None = None):
         if params.v_emergency is not None and np.any(np.asarray(params.v_emergency) <= np.asarray(params.v_danger)):
             raise ConfigurationError(f"v_emergency must exceed v_danger (4.4.51); "
                                      f"got v_emergency={params.v_emergency!r}, v_danger={params.v_danger!r}")
+        self.body = body  # whole-body mode: one moving control point per link (module docstring)
+        if body is not None:
+            points = [ControlPoint(link=int(j), name=name) for j, name in zip(body.links, body.names)]
         self.cps = ControlPointSet(model, points)
         self.params = params
         self.nominal = nominal
@@ -145,6 +170,12 @@ class HierarchicalController:
         self._potential = get_potential(params.potential) if params.potential else None
         self._cartesian_fid = model.getFrameId(cartesian_frame) if cartesian_frame else None
         P = len(points)
+        per_point = {"v_danger": params.v_danger, "v_emergency": params.v_emergency,
+                     "mu_threshold": params.mu_threshold, "lam_tar": params.lam_tar}
+        for key, value in per_point.items():
+            if np.ndim(value) > 0 and np.size(value) not in (1, P):
+                raise ConfigurationError(f"{key}: {np.size(value)} values for {P} control points "
+                                         f"({', '.join(self.names)}); give one value or one per point")
         self._v_d = np.broadcast_to(np.asarray(params.v_danger, float), (P,))
         self._v_e = np.broadcast_to(np.asarray(params.v_emergency, float), (P,))
         self._mu_th = np.broadcast_to(np.asarray(params.mu_threshold, float), (P,))
@@ -165,8 +196,10 @@ class HierarchicalController:
         if bad:
             return np.zeros(n), HierarchicalInfo(0.0, 0.0, np.nan, fault=Fault.NONFINITE_INPUT,
                                                  flags=("nonfinite_input", *bad))
-        state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms
-        pos = state.kin.positions  # (P, 3)
+        normals = None
+        if self.body is None:
+            state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms
+            pos = state.kin.positions  # (P, 3)
         obj = np.array([o.position for o in objects], dtype=float).reshape(-1, 3)
         if obj.size == 0:
             qdot_t = self.nominal(q, dq, t) if self.nominal else np.zeros(n)
@@ -175,7 +208,10 @@ class HierarchicalController:
                 return np.zeros(n), HierarchicalInfo(0.0, 0.0, 0.0, fault=Fault.NONFINITE_OUTPUT,
                                                      flags=("nonfinite_output",))
             return qdot_t, HierarchicalInfo(0.0, 0.0, 0.0)
-        if len(obj) == 1:
+        if self.body is not None:
+            state, x_obj, normals = self._witness_points(q, objects)
+            pos = state.kin.positions
+        elif len(obj) == 1:
             x_obj = obj[0]  # (3,), broadcast against the points
         else:
             x = pos[:, None, :] - obj[None, :, :]  # (P, O, 3)
@@ -195,7 +231,7 @@ class HierarchicalController:
         worst = int(np.argmax(V_r))
         x_rel = pos - x_obj
         if V_r[worst] >= self._v_contact:  # an object at a control point: the emergency response
-            qdot = self._emergency(state, x_rel, V_r)
+            qdot = self._emergency(state, x_rel, V_r, normals)
             return qdot, HierarchicalInfo(1.0, 0.0, float(V_r[worst]), V_r, mu, V_p, state.lam[:, 0], eta,
                                           False, float(mu[worst]), pos, Fault.OBJECT_AT_POINT, ("object_at_point",))
         self._last_rel = x_rel
@@ -212,15 +248,34 @@ class HierarchicalController:
         return qdot, HierarchicalInfo(omega1, omega2, float(V_r[worst]), V_r, mu, V_p, state.lam[:, 0], eta,
                                       projected, float(mu[worst]), pos, fault, flags)
 
-    def _emergency(self, state, x_rel, V_r) -> np.ndarray:
-        """q̇ = -k_r Σ ψᵀJ_v with ψ^i = -V_emerg² d^i at the points in contact (module docstring)."""
+    def _witness_points(self, q, objects):
+        """Whole-body mode: the control points moved to each link's witness point of its nearest object,
+        their manipulability state, the objects' witness points x_obj (L, 3) and the normals n (L, 3).
+
+        x_obj = p - max(d, 0) n, so that x_rel = p - x_obj = d n and V_r = 1/‖x_rel‖ = 1/d (module docstring);
+        in contact (d ≤ 0) x_rel = 0: V_r is at its cap, the emergency response, along n."""
+        assert self.body is not None
+        w = self.body.evaluate(q, objects)
+        li = np.arange(len(w.links))
+        k = w.nearest()
+        p, n, d = w.robot_points[li, k], w.normal[li, k], w.distance[li, k]
+        self.cps.set_local_positions(self.body.local(li, p))
+        state = manipulability(self.cps, q, weight=self.params.weight)
+        x_obj = state.kin.positions - np.maximum(d, 0.0)[:, None] * n
+        return state, x_obj, n
+
+    def _emergency(self, state, x_rel, V_r, normals=None) -> np.ndarray:
+        """q̇ = -k_r Σ ψᵀJ_v with ψ^i = -V_emerg² d^i at the points in contact (module docstring); in
+        whole-body mode d^i is the link's normal n^i (known also in penetration)."""
         contact = V_r >= self._v_contact
         dist = np.maximum(_norm(x_rel), 1e-12)
         psi = -x_rel / (dist**3)[:, None]  # (4.4.43)
         last = self._last_rel
         for i in np.flatnonzero(contact):
             d = np.array([-1.0, 0.0, 0.0])  # the UNDEFINED rule's u_tar = (1, 0, 0), reversed
-            if last is not None:
+            if normals is not None:
+                d = normals[i]
+            elif last is not None:
                 r = float(np.linalg.norm(last[i]))
                 if np.isfinite(r) and r > CONTACT_DISTANCE:
                     d = last[i] / r

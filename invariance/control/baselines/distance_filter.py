@@ -26,6 +26,20 @@ exact: s = 0 whenever the rows and bounds can be met with multipliers below ρ�
 when its violation by q̇_nom is below ρ₁‖nᵀJ_v‖²), so feasible rows hold as hard constraints.
 ρ₁ = 0 gives the purely quadratic slack.
 
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
+``whole_body: true``): the pairs are (link l, object o) instead of (control point, object), with
+d the signed surface-to-surface distance of the link's collision geometry to the object, n the unit
+normal from the object to the link at the witness points and J_v the Jacobian of the link's witness
+point p_lo (a moving control point), so by the envelope theorem the rows are exact first-order
+conditions on the true distance of convex shapes:
+
+    ḋ_lo = n_loᵀ(J_v(p_lo) q̇ - ẋ_o) ≥ β(d_lo) - s
+
+(the same QP, ``max_rows`` = L · ``max_objects``, ``cp_*`` fields per link, ``cp_pos`` the nearest
+witness point of each link). d_s and d_safe are then margins between surfaces, not from a point:
+d_s = 0.05 m keeps 5 cm between every link and the object. The fixed points are not used then (a
+point inside a link is never closer to an object than the link's surface).
+
 Solver: one :class:`~invariance.control.qp.OsqpCorrection` (OSQP, set up once for at most
 ``max_rows`` = P · ``max_objects`` rows, then only ``update`` + warm-started ``solve``) in the
 variables U = (q̇, s) with the weights W = diag(1, ..., 1, 2ρ, ..., 2ρ): its objective
@@ -67,7 +81,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -76,6 +90,9 @@ from invariance.control.qp import OsqpCorrection, QPResult, SolveStatus
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.objects import ObjectState
+
+if TYPE_CHECKING:  # coal is imported only where a WholeBody is built
+    from invariance.measures.whole_body import WholeBody
 
 
 def _check_positive(owner: str, **values: float) -> None:
@@ -152,15 +169,20 @@ class DistanceFilter:
     name = "distance_filter"
 
     def __init__(self, model, points: Sequence[ControlPoint], params: FilterParams,
-                 nominal: Nominal | None = None):
+                 nominal: Nominal | None = None, body: WholeBody | None = None):
         params.check(type(self).__name__)
         self.params = params
-        self.cps = ControlPointSet(model, points)
-        self.names = [p.name or f"cp{i}" for i, p in enumerate(points)]
+        self.body = body  # whole-body mode: the links' witness points instead of ``points``
+        if body is None:
+            self.cps: ControlPointSet | None = ControlPointSet(model, points)
+            self.names = [p.name or f"cp{i}" for i, p in enumerate(points)]
+        else:
+            self.cps = None
+            self.names = list(body.names)
         self.nominal = nominal
-        n = self.cps.n
+        n = model.nv
         self.n = n
-        self.max_rows = len(points) * int(params.max_objects)
+        self.max_rows = len(self.names) * int(params.max_objects)
         vel = np.full(n, np.inf) if params.velocity_limits is None else np.asarray(params.velocity_limits, float)
         if vel.shape != (n,):
             raise ConfigurationError(f"{type(self).__name__}: velocity_limits has {vel.size} values, the robot "
@@ -187,6 +209,9 @@ class DistanceFilter:
         q = np.asarray(q, float)
         n = self.n
         qdot_nom = np.zeros(n) if self.nominal is None else np.asarray(self.nominal(q, dq, t), float)
+        if self.body is not None:
+            return self._step_rows(qdot_nom, *self._witness_rows(q, objects))
+        assert self.cps is not None  # set whenever body is None
         kin = self.cps.kinematics(q)
         pos, Jv = kin.positions, kin.jacobians[:, 3:]  # (P, 3), (P, 3, n)
         P = len(pos)
@@ -202,6 +227,27 @@ class DistanceFilter:
         d = dist - r[None, :]
         a = np.einsum("pki,pij->pkj", nrm, Jv)  # nᵀJ_v, (P, K, n)
         n_vo = np.einsum("pki,ki->pk", nrm, V)  # nᵀẋ_o
+        return self._step_rows(qdot_nom, pos, d, a, n_vo)
+
+    def _witness_rows(self, q: np.ndarray, objects: Sequence[ObjectState]):
+        """Whole-body mode: (the links' nearest witness points (L, 3), d, nᵀJ_v, nᵀẋ_o) of every (link, object)
+        pair (:mod:`invariance.measures.whole_body`); without objects the points are NaN and d is (L, 0)."""
+        assert self.body is not None
+        w = self.body.evaluate(q, objects)
+        L = len(w.links)
+        if not objects:
+            return np.full((L, 3), np.nan), w.distance, np.zeros((L, 0, self.n)), np.zeros((L, 0))
+        V = np.array([o.velocity for o in objects], float)
+        n_vo = np.einsum("lki,ki->lk", w.normal, V)  # nᵀẋ_o
+        return w.robot_points[np.arange(L), w.nearest()], w.distance, w.rows, n_vo
+
+    def _step_rows(self, qdot_nom: np.ndarray, pos: np.ndarray, d: np.ndarray, a: np.ndarray,
+                   n_vo: np.ndarray) -> tuple[np.ndarray, DistanceFilterInfo]:
+        """The rows nᵀJ_v q̇ + s ≥ nᵀẋ_o + β(d) of the pairs (P, K) the filter selects, and the QP."""
+        P = len(pos)
+        if d.shape[1] == 0:
+            return self._clip(qdot_nom), DistanceFilterInfo(np.full(P, np.inf), np.full(P, np.nan), pos, 0,
+                                                           math.nan, 0.0, SolveStatus.SOLVED.value, 0, 0.0)
         auth = np.linalg.norm(a, axis=-1)  # (P, K)
         near = np.argmin(d, axis=1)
         idx = np.arange(P)
