@@ -3,7 +3,8 @@
 Each block runs in its own interpreter in an empty directory (the blocks write files such as
 ``modman6.urdf``). What a block says it prints is checked: the comment after a ``print(...)``
 line (up to a `` (`` remark) and the ``# ...`` lines that end a block are the expected output,
-compared line by line with runs of blanks (and blanks inside brackets) ignored.
+compared line by line with runs of blanks (and blanks inside brackets) ignored. Blocks fenced
+```py need what a test machine does not have (a SLURM cluster): they are shown, not run.
 """
 from __future__ import annotations
 
