@@ -3,6 +3,8 @@
 :class:`Progress` is the ``progress(label, step, total, t)`` callback of
 :meth:`sim.Experiment.run` (one bar per label: a controller of a safety run, or a task) and, with
 :meth:`Progress.task`, the counter of an outer loop (the experiments of ``invariance regress``).
+:class:`Counter` is that outer counter alone: items done of a total, ETA and a status text (the
+scenarios of ``invariance sweep`` with the running collision counts).
 
 - stderr a terminal: one `tqdm <https://tqdm.github.io>`_ bar per label (steps, rate, elapsed
   and ETA, the simulated time), left on screen when done; the outer counter is a bar above them;
@@ -21,6 +23,72 @@ from typing import IO, Any
 LOG_FRACTIONS = (0.25, 0.5, 0.75)
 
 
+class Counter:
+    """Items done of ``total`` with ETA and a status text (module docstring): a tqdm bar on a
+    terminal; in a log a line each ``log_every`` items and at the end; nothing when ``quiet``.
+    ``initial`` items were done before (a resumed sweep): they count toward done, not the ETA."""
+
+    def __init__(self, desc: str, total: int, *, unit: str = "item", initial: int = 0, log_every: int = 1,
+                 quiet: bool = False, stream: IO[str] | None = None, bars: bool | None = None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.desc, self.total, self.unit = desc, total, unit
+        self.done = self.initial = initial
+        self.quiet, self.log_every = quiet, max(1, log_every)
+        self.status = ""
+        isatty = getattr(self.stream, "isatty", None)
+        self.bars = (bool(isatty and isatty()) if bars is None else bars) and not quiet
+        self._t0 = time.perf_counter()
+        self._next_line = initial
+        self._bar: Any = None
+        if self.bars:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=initial, desc=desc, unit=unit, file=self.stream, leave=True,
+                             dynamic_ncols=True, smoothing=0.1)
+
+    def eta(self) -> float:
+        """Seconds left at this session's pace (NaN before its first item)."""
+        n = self.done - self.initial
+        return (time.perf_counter() - self._t0) * (self.total - self.done) / n if n > 0 else float("nan")
+
+    def set_status(self, status: str) -> None:
+        """The text shown after the count (the bar's postfix; the log lines' tail)."""
+        self.status = status
+        if self._bar is not None:
+            self._bar.set_postfix_str(status, refresh=True)
+
+    def advance(self, n: int = 1, status: str | None = None) -> None:
+        """``n`` more items done (and the new status text)."""
+        self.done += n
+        if status is not None:
+            self.status = status
+        if self.quiet:
+            return
+        if self._bar is not None:
+            self._bar.set_postfix_str(self.status, refresh=False)
+            self._bar.update(n)
+        elif self.done >= self._next_line or self.done >= self.total:
+            self._next_line = self.done + self.log_every
+            eta = self.eta()
+            tail = "" if self.done >= self.total or eta != eta else f", ETA {eta / 60:.1f} min"
+            status = f"; {self.status}" if self.status else ""
+            print(f"{self.desc}: {self.done}/{self.total} {self.unit}s{tail}{status}", file=self.stream, flush=True)
+
+    def close(self, complete: bool = False) -> None:
+        """Close the bar; with ``complete`` it first counts up to ``total``."""
+        if self._bar is not None:
+            if complete:
+                self._bar.update(self.total - self._bar.n)
+            self._bar.close()
+            self._bar = None
+
+    def __enter__(self) -> "Counter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 class Progress:
     """Progress display (module docstring); a context manager that closes its bars."""
 
@@ -34,10 +102,7 @@ class Progress:
         self._bars: dict[str, Any] = {}
         self._start: dict[str, float] = {}
         self._logged: dict[str, int] = {}
-        self._outer: Any = None
-        self._outer_count = 0
-        self._outer_total = 0
-        self._outer_start = 0.0
+        self._outer: Counter | None = None
 
     # ------------------------------------------------------------------ per-label steps
     def __call__(self, label: str, k: int, n: int, t: float) -> None:
@@ -82,24 +147,18 @@ class Progress:
         """The outer loop starts item ``name`` (one of ``total``): the ``regress`` experiments."""
         if self.quiet:
             return
-        self._outer_total = total
+        if self._outer is None:
+            self._outer = Counter("experiments", total, unit="exp", stream=self.stream, bars=self.bars)
+        outer = self._outer
         if self.bars:
-            from tqdm import tqdm
-
-            if self._outer is None:
-                self._outer = tqdm(total=total, desc="experiments", unit="exp", file=self.stream, leave=True,
-                                   dynamic_ncols=True)
-            else:
-                self._outer.update(1)
-            self._outer.set_postfix_str(name)
+            if outer.status:  # the previous item is done
+                outer.advance(1)
+            outer.set_status(name)
             return
-        now = time.perf_counter()
-        if self._outer_count == 0:
-            self._outer_start = now
-        done = self._outer_count
-        eta = f", ETA {(now - self._outer_start) * (total - done) / done:.0f} s" if done else ""
-        print(f"[{done + 1}/{total}] {name}{eta}", file=self.stream, flush=True)
-        self._outer_count += 1
+        eta = outer.eta()
+        print(f"[{outer.done + 1}/{total}] {name}" + (f", ETA {eta:.0f} s" if eta == eta else ""),
+              file=self.stream, flush=True)
+        outer.done += 1  # in a log the items are counted as they start
 
     def close(self, complete: bool = True) -> None:
         """Close the bars still open; with ``complete`` the outer one counts its last item."""
@@ -107,9 +166,7 @@ class Progress:
             bar.close()
         self._bars.clear()
         if self._outer is not None:
-            if complete:
-                self._outer.update(self._outer_total - self._outer.n)
-            self._outer.close()
+            self._outer.close(complete=complete)
             self._outer = None
 
     def __enter__(self) -> "Progress":

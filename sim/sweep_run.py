@@ -27,8 +27,8 @@ from __future__ import annotations
 import json
 import logging
 import os
-import sys
 import time
+import warnings
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable, cast
@@ -151,8 +151,10 @@ def _client(scheduler: str | None, workers: int | None, timeout: float):
             raise SweepError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s "
                              f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    with warnings.catch_warnings():  # the scheduler's HTTP port (8787) taken by another cluster: it picks another
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
@@ -179,49 +181,33 @@ def _run_dask(sweep_json: str, todo: list[int], dirs: list[str], labels: list[st
 
 
 # ----------------------------------------------------------------------------- the sweep
-class _Progress:
-    """Done/total, ETA and collisions per controller: a tqdm bar on a terminal; elsewhere (a log
-    file, CI) a plain line at every 5 % and at the end, so logs stay readable."""
+class _SweepCounter:
+    """The sweep's :class:`sim.progress.Counter`: scenarios done/total, ETA and the running
+    collision count per controller (in a log: a line every 5 % and at the end)."""
 
     def __init__(self, total: int, done_rows: list[dict], labels: list[str], enabled: bool, name: str):
-        from tqdm import tqdm
+        from .progress import Counter
 
         self.labels = labels
-        self.collisions = {label: 0 for label in labels}
-        self.total, self.name, self.enabled = total, name, enabled
-        self.done = self.start = len({r["scenario"] for r in done_rows})
-        self.t0 = time.perf_counter()
+        self.collisions = dict.fromkeys(labels, 0)
         for r in done_rows:
             if r.get("collision"):
                 self.collisions[r["controller"]] = self.collisions.get(r["controller"], 0) + 1
-        self.lines = enabled and not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
-        self.next_line = self.done
-        self.bar = tqdm(total=total, initial=self.done, desc=f"sweep {name}", unit="scenario", file=sys.stderr,
-                        disable=not enabled or self.lines, dynamic_ncols=True, smoothing=0.1)
-        self._postfix()
+        self.counter = Counter(f"sweep {name}", total, unit="scenario", initial=len({r["scenario"] for r in done_rows}),
+                               log_every=max(1, total // 20), quiet=not enabled)
+        self.counter.set_status(self._text())
 
     def _text(self) -> str:
         return "collisions: " + ", ".join(f"{label} {self.collisions.get(label, 0)}" for label in self.labels)
 
-    def _postfix(self) -> None:
-        self.bar.set_postfix_str(self._text(), refresh=False)
-
     def update(self, rows: list[dict]) -> None:
         for r in rows:
             if r.get("collision"):
-                self.collisions[r["controller"]] += 1
-        self._postfix()
-        self.bar.update(1)
-        self.done += 1
-        if self.lines and (self.done >= self.next_line or self.done == self.total):
-            self.next_line = self.done + max(1, self.total // 20)
-            rate = (time.perf_counter() - self.t0) / max(1, self.done - self.start)
-            eta = rate * (self.total - self.done)
-            print(f"sweep {self.name}: {self.done}/{self.total} scenarios, ETA {eta / 60:.1f} min; {self._text()}",
-                  file=sys.stderr, flush=True)
+                self.collisions[r["controller"]] = self.collisions.get(r["controller"], 0) + 1
+        self.counter.advance(1, self._text())
 
     def close(self) -> None:
-        self.bar.close()
+        self.counter.close()
 
 
 def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
@@ -247,7 +233,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int | None = None, sche
         todo = [k for k in wanted if k not in done]
         table = out / RESULTS
         new_rows: list[dict] = []
-        bar = _Progress(len(wanted), [r for r in done_rows if r["scenario"] in set(wanted)], labels, progress,
+        bar = _SweepCounter(len(wanted), [r for r in done_rows if r["scenario"] in set(wanted)], labels, progress,
                         sweep.name)
 
         def on_rows(rows: list[dict]) -> None:

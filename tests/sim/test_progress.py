@@ -54,3 +54,35 @@ def test_outer_items_in_a_log():
     p.task("second", 2)
     assert out.getvalue().splitlines()[0] == "[1/2] first"
     assert out.getvalue().splitlines()[1].startswith("[2/2] second, ETA ")
+
+
+def test_outer_items_on_a_terminal_count_the_finished_ones():
+    out = io.StringIO()
+    with Progress(stream=out, bars=True) as p:
+        p.task("first", 3)
+        p.task("second", 3)
+        assert p._outer is not None and p._outer.done == 1
+    assert "3/3" in out.getvalue()  # closed complete
+
+
+def test_counter_in_a_log_prints_every_n_items_with_eta_and_status():
+    from sim.progress import Counter
+
+    out = io.StringIO()
+    c = Counter("sweep s", 10, unit="scenario", initial=2, log_every=4, stream=out)
+    for k in range(8):
+        c.advance(1, f"collisions: a {k}")
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("sweep s: 3/10 scenarios, ETA ") and lines[0].endswith("; collisions: a 0")
+    assert [ln.split(":")[1].split()[0] for ln in lines] == ["3/10", "7/10", "10/10"]
+    assert "ETA" not in lines[-1]
+
+
+def test_counter_bar_resumes_at_initial():
+    from sim.progress import Counter
+
+    out = io.StringIO()
+    with Counter("sweep s", 10, unit="scenario", initial=4, stream=out, bars=True) as c:
+        c.advance(1, "collisions: a 1")
+    text = out.getvalue()
+    assert "5/10" in text and "collisions: a 1" in text

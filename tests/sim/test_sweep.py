@@ -368,3 +368,60 @@ def test_smoke_sweep_on_a_two_worker_local_cluster(tmp_path, capsys):
         assert (out / f).is_file()
     assert len(read_rows(out / RESULTS)) == smoke.spec.scenarios * len(smoke.spec.labels())
     print(f"smoke sweep: {wall:.1f} s wall on 2 workers")
+
+
+def _children(pid: int) -> set[int]:
+    """Every descendant of ``pid`` (from /proc)."""
+    kids: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = set(), [pid]
+    while todo:
+        for c in kids.get(todo.pop(), []):
+            found.add(c)
+            todo.append(c)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """Running (not gone, not a zombie awaiting its parent)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_ctrl_c_stops_a_sweep_on_a_local_cluster_its_workers_too_and_keeps_the_rows(tmp_path):
+    """SIGINT (Ctrl-C) to the command alone: exit code 130 within seconds, the worker processes
+    gone, the finished scenarios' rows kept for --resume."""
+    import signal
+    import subprocess
+    import sys
+
+    path = _write(tmp_path, TINY.replace("scenarios: 4", "scenarios: 40").replace("duration: 0.12", "duration: 0.5"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "sim.cli", "sweep", str(path), "--out", str(out), "--workers", "2"],
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / RESULTS).is_file() and len(read_rows(out / RESULTS)) >= 2:
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+    workers = _children(proc.pid)
+    assert len(workers) >= 2
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=30)
+    err = proc.stderr.read() if proc.stderr else ""
+    assert rc == 130, err
+    assert "interrupted: partial output in" in err
+    time.sleep(1.0)
+    assert not {p for p in workers if _alive(p)}
+    kept = read_rows(out / RESULTS)
+    assert kept and len(kept) < 80 and len(kept) % 2 == 0  # whole scenarios only
