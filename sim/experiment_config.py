@@ -420,12 +420,20 @@ class ActuationSpec(_Strict):
 class SensingSpec(_Strict):
     """``sensing:`` of a safety experiment (:mod:`sim.sensing`): the controllers see each object as
     a sensor sampling at ``rate`` [Hz] (30 .. 1/dt), delivering ``latency`` [s] later, with zero-mean
-    Gaussian position noise of σ = ``noise`` [m] per axis drawn from ``seed``; absent: ideal sensing."""
+    Gaussian position noise of σ = ``noise`` [m] per axis drawn from ``seed``; absent: ideal sensing.
+    ``filter``: ``kalman`` (default; :mod:`invariance.tracking`: a constant-velocity Kalman filter
+    told σ, predicting to the control instant, the objects' radius grown to hold the true position with
+    probability ``confidence``; ``accel`` [m/s²] and ``max_speed`` [m/s] are the objects' largest) or
+    ``difference`` (the raw samples, the velocity differenced)."""
 
     rate: Annotated[Finite, Ge(30.0), Le(1e6)] = 1000.0
     latency: Annotated[Finite, Ge(0.0), Le(0.5)] = 0.0
     noise: Annotated[Finite, Ge(0.0), Le(0.1)] = 0.0
     seed: Annotated[StrictInt, Ge(0), Le(2**32 - 1)] = 0
+    filter: Literal["kalman", "difference"] = "kalman"
+    accel: Annotated[Finite, Gt(0.0), Le(1e3)] = 10.0
+    max_speed: Annotated[Finite, Gt(0.0), Le(100.0)] = 2.0
+    confidence: Annotated[Finite, Ge(0.0), Lt(1.0)] = 0.99
 
 
 def _located_error(loc: tuple, message: str, value: Any) -> ValidationError:

@@ -10,12 +10,20 @@ With f the sample rate [Hz], L the latency [s], σ the noise [m] and x(t) an obj
     measurement         y_k = x(s_k) + n_k,                 n_k ~ N(0, σ² I₃), independent
     delivery            at s_k + L
     at control time t   k(t) = the newest sample delivered, the largest k with s_k + L <= t
+    ``filter: kalman`` (default): every delivered sample updates an
+    :class:`invariance.tracking.ObjectTracker` (a constant-velocity Kalman filter told the sensor's σ),
+                        position      x̂(t), velocity v̂(t): the tracker's prediction to t (latency
+                                      compensated), acceleration 0
+                        radius        the object's + κ·σ_x(t), the tracker's position margin (99 %)
+    ``filter: difference``: the raw samples,
                         position      x̂(t) = y_k(t)
                         velocity      v̂(t) = (y_k(t) - y_k(t)-1) f     (0 while only y_0 is delivered)
                         acceleration  0
+    (the differenced velocity's noise is σ·√2·f: 7 m/s at σ = 5 mm and f = 1 kHz).
 
-radius, shape and name are the true object's. x(s_k) is the truth the world computed at the two
-control instants t_n <= s_k <= t_n+1 around s_k, interpolated linearly (exact when s_k is a
+shape and name are the true object's (the radius too, without a tracker). x(s_k) is the truth
+the world computed at the two control instants t_n <= s_k <= t_n+1 around s_k, interpolated
+linearly (exact when s_k is a
 control instant, e.g. f dividing 1/dt; otherwise within a·dt²/8 of the true position, ~1e-6 m at
 a = 10 m/s², dt = 1 ms); the trajectories themselves are never evaluated out of time order. An
 instant within ``EPS`` = 1e-9 s of a control instant counts as reached (s_k and t are floats).
@@ -40,6 +48,7 @@ from typing import Mapping
 import numpy as np
 
 from invariance.objects import ObjectState
+from invariance.tracking import ObjectTracker, TrackerParams
 
 from .world import SimError
 
@@ -48,14 +57,23 @@ EPS = 1e-9  # [s] an instant this close to a control instant counts as reached
 
 @dataclass(frozen=True)
 class SensorParams:
-    """Sample rate f [Hz] (> 0), latency L [s] (>= 0), noise σ [m] (>= 0) per axis, noise seed."""
+    """Sample rate f [Hz] (> 0), latency L [s] (>= 0), noise σ [m] (>= 0) per axis, noise seed;
+    ``filter``: ``kalman`` (an :class:`~invariance.tracking.ObjectTracker` with the objects' largest
+    acceleration ``accel`` [m/s²] and speed ``max_speed`` [m/s], margin confidence ``confidence``)
+    or ``difference`` (the raw samples, differenced)."""
 
     rate: float = 1000.0
     latency: float = 0.0
     noise: float = 0.0
     seed: int = 0
+    filter: str = "kalman"
+    accel: float = 10.0
+    max_speed: float = 2.0
+    confidence: float = 0.99
 
     def __post_init__(self) -> None:
+        if self.filter not in ("kalman", "difference"):
+            raise SimError(f"sensor filter={self.filter!r}: must be 'kalman' or 'difference'")
         for name, low, strict in (("rate", 0.0, True), ("latency", 0.0, False), ("noise", 0.0, False)):
             value = getattr(self, name)
             if not (math.isfinite(value) and (value > low if strict else value >= low)):
@@ -68,6 +86,9 @@ class ObjectSensor:
 
     def __init__(self, params: SensorParams | None = None, **kwargs) -> None:
         self.params = params if params is not None else SensorParams(**kwargs)
+        p = self.params
+        self.tracker = (ObjectTracker(TrackerParams(noise=p.noise, accel=p.accel, max_speed=p.max_speed,
+                                                    confidence=p.confidence)) if p.filter == "kalman" else None)
         self.reset()
 
     def reset(self) -> None:
@@ -80,6 +101,8 @@ class ObjectSensor:
         self._last: tuple[int, np.ndarray] | None = None  # the newest delivered sample
         self._before: np.ndarray | None = None  # the one delivered before it
         self._seen: list[ObjectState] = []
+        if self.tracker is not None:
+            self.tracker.reset()
 
     @property
     def delivered(self) -> int | None:
@@ -92,7 +115,7 @@ class ObjectSensor:
             return {}
         if self._last is None:
             return {n: np.full(3, np.nan) for n in self._names}
-        return dict(zip(self._names, self._last[1]))
+        return {n: s.position for n, s in zip(self._names, self._seen)}
 
     def observe(self, t: float, truth: Mapping[str, ObjectState]) -> list[ObjectState]:
         """The objects as delivered by time t, given the true states at t (see the module docstring)."""
@@ -128,7 +151,16 @@ class ObjectSensor:
             k, y = self._pending.popleft()
             self._before = None if self._last is None else self._last[1]  # y_k-1: samples come in order
             self._last = (k, y)
+            if self.tracker is not None:
+                self.tracker.update(k / p.rate, y)
             new = True
+        if self.tracker is not None:
+            if self._last is None:
+                return []
+            x, v, margin = self.tracker.predict(t)
+            self._seen = [ObjectState(x[i], v[i], radius=s.radius + margin, shape=s.shape, name=s.name)
+                          for i, s in enumerate(states)]
+            return list(self._seen)
         if new:
             assert self._last is not None
             y = self._last[1]

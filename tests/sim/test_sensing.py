@@ -1,4 +1,5 @@
-"""The object sensor (sim/sensing.py): delivery instants, interpolation, velocity, noise, seed, and
+"""The object sensor (sim/sensing.py): delivery instants, interpolation, velocity, noise, seed (the
+raw samples: ``filter="difference"``; the tracker: tests/invariance/test_tracking.py), and
 that only the controller sees it (the world, the recording and the distances keep the truth)."""
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ def _observe(sensor: ObjectSensor, obj: SimObject, steps: int):
 
 def test_delivery_at_sample_plus_latency_exactly():
     rate, latency = 100.0, 0.025  # a sample every 10 steps, delivered 25 steps after it is taken
-    rows = _observe(ObjectSensor(rate=rate, latency=latency), BALL, 200)
+    rows = _observe(ObjectSensor(rate=rate, latency=latency, filter="difference"), BALL, 200)
     for n, (t, _, seen, k) in enumerate(rows):
         if n < 25:
             assert seen == [] and k is None  # nothing delivered yet: the controller sees no object
@@ -48,7 +49,7 @@ def test_delivery_at_sample_plus_latency_exactly():
 
 def test_rate_not_dividing_the_control_rate_samples_between_steps():
     rate = 30.0  # s_k = k/30 s falls between control instants: interpolated (exact for a line)
-    rows = _observe(ObjectSensor(rate=rate), BALL, 400)
+    rows = _observe(ObjectSensor(rate=rate, filter="difference"), BALL, 400)
     for n, (t, _, seen, k) in enumerate(rows):
         assert k == math.floor(n * DT * rate + 1e-9)
         np.testing.assert_allclose(seen[0].position, BALL.state(k / rate).position, atol=1e-12)
@@ -60,7 +61,7 @@ def test_noise_is_gaussian_with_the_given_sigma_and_deterministic_in_the_seed():
     still = SimObject("still", Sphere(0.05), Static((0.3, -0.2, 0.6)))
 
     def noise(seed):
-        rows = _observe(ObjectSensor(rate=1000.0, noise=sigma, seed=seed), still, steps)
+        rows = _observe(ObjectSensor(rate=1000.0, noise=sigma, seed=seed, filter="difference"), still, steps)
         return np.array([r[2][0].position for r in rows]) - still.state(0.0).position
 
     e = noise(7)
@@ -112,7 +113,7 @@ def _run(make_world, sensor):
 def test_only_the_controller_sees_the_sensor(make_world):
     ideal_spy, ideal = _run(make_world, None)
     latency = 0.05
-    spy, sensed = _run(make_world, ObjectSensor(rate=1000.0, latency=latency))
+    spy, sensed = _run(make_world, ObjectSensor(rate=1000.0, latency=latency, filter="difference"))
     # the world, the distances and the recorded object positions are the truth, unchanged
     for key in ("o_ball_x", "o_ball_y", "o_ball_z", "d_ball", "p_tip_x", "q_0"):
         np.testing.assert_array_equal(sensed[key], ideal[key])
@@ -143,7 +144,8 @@ def test_experiment_with_sensing_records_the_truth_and_what_was_seen():
 
     ideal = run({})
     sigma, latency = 0.002, 0.02
-    sensed = run({"sensing": {"rate": 500.0, "latency": latency, "noise": sigma, "seed": 5}})
+    sensed = run({"sensing": {"rate": 500.0, "latency": latency, "noise": sigma, "seed": 5,
+                                  "filter": "difference"}})
     assert not any(k.startswith("seen_") for k in ideal)
     truth = np.stack([sensed[f"o_ball_{x}"] for x in "xyz"], 1)
     np.testing.assert_array_equal(truth, np.stack([ideal[f"o_ball_{x}"] for x in "xyz"], 1))  # scripted truth
@@ -158,7 +160,7 @@ def test_experiment_with_sensing_records_the_truth_and_what_was_seen():
 
 
 def test_a_sensor_started_late_samples_from_its_first_call_on():
-    s = ObjectSensor(rate=100.0, latency=0.01)
+    s = ObjectSensor(rate=100.0, latency=0.01, filter="difference")
     assert s.observe(2.0, {"ball": BALL.state(2.0)}) == []  # s_200 = 2.0 is taken now, delivered at 2.01
     assert s.observe(2.005, {"ball": BALL.state(2.005)}) == []
     seen = s.observe(2.01, {"ball": BALL.state(2.01)})
