@@ -21,11 +21,11 @@ With f the sample rate [Hz], L the latency [s], σ the noise [m] and x(t) an obj
                         acceleration  0
     (the differenced velocity's noise is σ·√2·f: 7 m/s at σ = 5 mm and f = 1 kHz).
 
-shape and name are the true object's (the radius too, without a tracker). x(s_k) is the truth
-the world computed at the two control instants t_n <= s_k <= t_n+1 around s_k, interpolated
-linearly (exact when s_k is a
-control instant, e.g. f dividing 1/dt; otherwise within a·dt²/8 of the true position, ~1e-6 m at
-a = 10 m/s², dt = 1 ms); the trajectories themselves are never evaluated out of time order. An
+the name is the true object's, as are radius and shape without a tracker (with it: grown by the
+margin, :func:`grown`). x(s_k) is the truth the world computed at the two control instants
+t_n <= s_k <= t_n+1 around s_k, interpolated linearly (exact when s_k is a control instant, e.g.
+f dividing 1/dt; otherwise within a·dt²/8 of the true position, ~1e-6 m at a = 10 m/s², dt = 1 ms);
+the trajectories themselves are never evaluated out of time order. An
 instant within ``EPS`` = 1e-9 s of a control instant counts as reached (s_k and t are floats).
 
 Noise: one generator ``numpy.random.default_rng(seed)`` per sensor; sample k draws a (K, 3)
@@ -40,6 +40,7 @@ sensor, so they appear together, at t = L.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -79,6 +80,16 @@ class SensorParams:
             if not (math.isfinite(value) and (value > low if strict else value >= low)):
                 raise SimError(f"sensor {name}={value!r}: must be {'positive' if strict else 'non-negative'} "
                                "and finite")
+
+
+def grown(shape, margin: float):
+    """``shape`` (:mod:`sim.objects`) grown by ``margin`` [m]: a sphere's or capsule's radius, a box's
+    half extents (a box holding the shape's points within ``margin``); None stays None."""
+    if shape is None or margin <= 0.0:
+        return shape
+    if hasattr(shape, "half_extents"):
+        return dataclasses.replace(shape, half_extents=tuple(float(h) + margin for h in shape.half_extents))
+    return dataclasses.replace(shape, radius=float(shape.radius) + margin)
 
 
 class ObjectSensor:
@@ -158,7 +169,7 @@ class ObjectSensor:
             if self._last is None:
                 return []
             x, v, margin = self.tracker.predict(t)
-            self._seen = [ObjectState(x[i], v[i], radius=s.radius + margin, shape=s.shape, name=s.name)
+            self._seen = [ObjectState(x[i], v[i], radius=s.radius + margin, shape=grown(s.shape, margin), name=s.name)
                           for i, s in enumerate(states)]
             return list(self._seen)
         if new:

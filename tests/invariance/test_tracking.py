@@ -119,3 +119,14 @@ def test_bad_parameters_and_order_are_named():
     tr.update(1.0, np.zeros((1, 3)))
     with pytest.raises(ConfigurationError, match="went back"):
         tr.update(0.5, np.zeros((1, 3)))
+
+
+def test_the_shapes_grow_by_the_margin():
+    from sim.objects import Box, Capsule
+    from sim.sensing import grown
+
+    assert grown(Sphere(0.05), 0.01).radius == pytest.approx(0.06)
+    cap = grown(Capsule(0.04, 0.3, (1.0, 0.0, 0.0)), 0.01)
+    assert (cap.radius, cap.length, cap.axis) == (pytest.approx(0.05), 0.3, (1.0, 0.0, 0.0))
+    assert grown(Box((0.1, 0.2, 0.3)), 0.01).half_extents == pytest.approx((0.11, 0.21, 0.31))
+    assert grown(None, 0.01) is None and grown(Sphere(0.05), 0.0) == Sphere(0.05)
