@@ -290,12 +290,11 @@ class InvarianceSettingsSpec(_Open):
     accel_lower: Optional[Union[Threshold, list[Threshold]]] = None
     accel_upper: Optional[Union[Threshold, list[Threshold]]] = None
     use_preparatory: StrictBool = True
-    socp_keep_repulsive: StrictBool = False
+    socp_keep_repulsive: StrictBool = True
     socp_radius: PositiveGain = 10.0
     prep_violation_tol: Gain = 0.05
     zero_row_tol: Annotated[Finite, Ge(0), Le(1.0)] = 1e-9
     brake_gain: Gain = 10.0
-    restoring_gain: Gain = 0.0
     input: Literal["acceleration", "torque"] = "acceleration"
 
     @model_validator(mode="after")

@@ -167,6 +167,7 @@ def _invariance_config(c: ControllerSpec, spec: ExperimentSpec, q0) -> dict:
     if nominal.get("q_ref", "q0") == "q0":
         nominal["q_ref"] = list(q0)
     cfg["nominal"] = nominal
+    cfg["controller"] = {"dt": spec.dt, **dict(cfg.get("controller", {}))}  # the sampled rule's control period
     return cfg
 
 

@@ -125,13 +125,13 @@ class InvarianceSettings:
     use_preparatory: bool = True
     socp_radius: float = 10.0
     socp_solver: str = "analytic"  # analytic | clarabel
-    socp_keep_repulsive: bool = False
-    # y_p above this: dangerous state (SOCP); 0 < y_p ≤ tol: an ordinary invariance row (the one-step
-    # overshoot of the sampled loop)
+    socp_keep_repulsive: bool = True  # the SOCP keeps the enforced repulsive rows (False: (5.3.29) as printed)
+    # recovery label hysteresis: a considered preparatory row enters recovery (mode DANGEROUS_INITIAL)
+    # when y_p > tol and leaves it when y_p ≤ 0 (the input law itself is continuous, module docstring)
     prep_violation_tol: float = 0.05
     zero_row_tol: float = 1e-9
     brake_gain: float = 10.0
-    restoring_gain: float = 0.0  # α ≥ 0: active rows get ẏ ≤ -α max(y, 0) (0: (5.2.15) as printed)
+    dt: float | None = 1e-3  # the control period [s] of the sampled rule; None: (5.2.13)/(5.2.15) as printed
     contact_singular_tol: float = 1e-6  # object at a point: ‖g‖ below this · Σ‖J_v‖ is a singular direction (brake)
     input: str = "acceleration"
 
@@ -202,6 +202,10 @@ class InvarianceController:
         self.lb = np.broadcast_to(np.asarray(lo, float), (n,)).copy()
         self.ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy()
         self._lb_tol, self._ub_tol = self.lb - 1e-12, self.ub + 1e-12
+        self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
+        self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
+        if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
+            raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
         self._masks = None
         self._pairs = None  # (rows, point index per row, object index per row), cached
         solver = self.s.solver
@@ -428,36 +432,54 @@ class InvarianceController:
                 return self._emergency(vals, hit, q, dq, flags)
         if not self.s.use_preparatory and has_prep:
             use = not_prep if use is None else use & not_prep
-        active = inside & (ydot >= 0)
+        dt = self.s.dt
+        if dt:  # the sampled activation: the nominal input would leave the set within one step
+            active = y + dt * ydot >= 0
+        else:  # (5.2.13) as printed
+            active = inside & (ydot >= 0)
         if use is not None:
             active &= use
-        # --- preparatory rows: considered while their repulsive row is active (section 5.3.3)
+        # --- the right-hand sides: ẏ_i ≤ c_i (module docstring, the sampled-data rule)
+        c = self._rates(y, A, b, use)
+        # --- preparatory rows: considered while their repulsive row is enforced (section 5.3.3)
+        prow = -1
+        rec = self._recovering
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
             considered = prep & (p_none | active[p_idx] & p_has)
-            active &= not_prep | considered
-            # --- dangerous initial state (5.3.29)
-            viol = considered & (y > self.s.prep_violation_tol)
+            ymax = self._max_rates(A, b) if dt else None
+            near = (y + dt * ymax >= 0) if dt else active  # could leave the set within one step
+            # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
+            rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
+            rec |= considered & (y > self.s.prep_violation_tol)  # ... and starts at y_p > tol
+            considered |= rec
+            active = (active & not_prep) | considered
+            # --- dangerous initial state (5.3.29): y_p > 0 is restored as fast as the enforced
+            # repulsive rows and the bounds allow, c_p = max(-y_p/dt, ẏ*_p)
+            viol = considered & (y > 0)
             if viol.any():
-                i = int(np.flatnonzero(viol)[np.argmax(y[viol])])
-                if vals.prep_repeated[i:i + 1].any():
-                    flags.append("lambda1_repeated")
-                r = self._socp(A[i], A, b, active & is_cart, flags)
-                if r.status == SolveStatus.DEGENERATE:
-                    flags.append(f"degenerate_{r.detail}")
-                if r.u is not None and np.isfinite(r.u).all():
-                    return (r.u, Mode.DANGEROUS_INITIAL, r.solver, (r.status, r.detail), np.flatnonzero(active), i,
-                            r.solve_time)
-                flags.append(f"socp_{r.label}")
+                if dt:  # every repulsive row some admissible input could push out within one step
+                    active |= is_cart & near & (True if use is None else use)
+                rep = active & is_cart
+                for i in np.flatnonzero(viol):
+                    if vals.prep_repeated[i]:
+                        flags.append("lambda1_repeated")
+                    best = self._socp_rate(A[i], b[i], A[rep], b[rep] + c[rep], flags)
+                    if best > 0:
+                        flags.append("prep_rise_unavoidable")  # no admissible input lowers h_p now
+                    c[i] = max(c[i], best)
+            if rec.any():
+                prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
+        else:
+            rec[:] = False
         idx = np.flatnonzero(active)
+        mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:
             u = self._clip(u_nom)
             if (u != u_nom).any():
                 flags.append("nominal_clipped")
             return u, Mode.NOMINAL, "none", SolveStatus.SOLVED, idx, -1, 0.0
-        AI, bI = A[idx], b[idx]
-        if self.s.restoring_gain > 0:  # ẏ = A U - b ≤ -α y  ⇔  A U ≤ b - α y
-            bI = bI - self.s.restoring_gain * np.maximum(y[idx], 0.0)
+        AI, bI = A[idx], b[idx] + c[idx]  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
         nz = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))  # ‖A_i‖ (as np.linalg.norm)
         if nz.all():
             k = nz.size
@@ -466,12 +488,70 @@ class InvarianceController:
             k = int(nz.sum())
             if k == 0:
                 u = self._clip(u_nom)
-                return u, Mode.CORRECTIVE, "none", SolveStatus.UNCONTROLLABLE, idx, -1, 0.0
+                return u, mode_on, "none", SolveStatus.UNCONTROLLABLE, idx, prow, 0.0
             AI, bI = AI[nz], bI[nz]
         if k > self.n:
             flags.append("more_active_than_dof")
         r = self._correct(u_nom, AI, bI, flags)
-        return r.u, Mode.CORRECTIVE, r.solver, (r.status, r.detail), idx, -1, r.solve_time
+        if dt and r.u is not None and np.isfinite(r.u).all():
+            # the rows left out because U_nom kept them: does the corrected input push one out?
+            out = ~active & (y + dt * (A @ r.u - b) > 0)
+            if use is not None:
+                out &= use
+            if has_prep and self.s.use_preparatory:
+                out &= ~is_prep | considered
+            elif has_prep:
+                out &= not_prep
+            if out.any():
+                flags.append("rows_added")
+                active |= out
+                idx = np.flatnonzero(active)
+                AI, bI = A[idx], b[idx] + c[idx]
+                keep = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))
+                r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
+                if r2.u is not None and np.isfinite(r2.u).all():
+                    r = r2
+        return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
+
+    def _max_rates(self, A, b) -> np.ndarray:
+        """ẏ_max,i = max over lb ≤ U ≤ ub of A_i U - b_i (inf without bounds)."""
+        with np.errstate(invalid="ignore", over="ignore"):
+            hi = np.where(A > 0, A * self.ub, np.where(A < 0, A * self.lb, 0.0)).sum(axis=1) - b
+        return np.where(np.isnan(hi), np.inf, hi)
+
+    def _rates(self, y, A, b, use) -> np.ndarray:
+        """c of ẏ_i ≤ c_i: max(-y_i/dt, ẏ_min,i), ẏ_min,i = min over lb ≤ U ≤ ub of A_i U - b_i
+        (0 instead of -y/dt when dt is None)."""
+        dt = self.s.dt
+        c = -y / dt if dt else np.zeros_like(y)
+        if self._bounded:
+            with np.errstate(invalid="ignore", over="ignore"):
+                lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
+            lo = np.where(np.isfinite(lo), lo, -np.inf)
+            c = np.maximum(c, lo)
+        if use is not None:
+            c = np.where(use, c, 0.0)
+        return c
+
+    def _socp_rate(self, a, bp, G, h, flags) -> float:
+        """ẏ*_p = min A_p U - b_p over ‖U‖ ≤ r, lb ≤ U ≤ ub and G U ≤ h (the enforced repulsive
+        rows; (5.3.29) with them kept): Clarabel; without the rows if they and the ball exclude
+        each other; analytic (5.3.30) clipped to the bounds as the last resort (then an upper
+        estimate: the QP is relaxed if it is not reachable)."""
+        s = self.s
+        keep = s.socp_keep_repulsive and G is not None and len(G)
+        if s.socp_solver == "clarabel" or keep:
+            if self._socp_cl is None or self._socp_cl.r != float(s.socp_radius):
+                self._socp_cl = ClarabelSocp(self.n, s.socp_radius, self.lb, self.ub)
+            r = self._socp_cl.solve(a, G if keep else None, h if keep else None)
+            if self._socp_usable(r, G if keep else None, h if keep else None):
+                return float(a @ r.u - bp)
+            flags.append(f"{r.solver}_{r.label}")
+            if keep:
+                flags.append("socp_repulsive_rows_dropped")
+        r = socp_analytic(a, s.socp_radius)
+        u = self._clip(r.u) if r.u is not None else np.zeros(self.n)
+        return float(a @ u - bp)
 
     def _socp_usable(self, r: QPResult, G=None, h=None) -> bool:
         """SOLVED, or Clarabel's INACCURATE whose solution verifies (‖U‖ ≤ r, bounds, G U ≤ h to 1e-6)."""
@@ -485,28 +565,3 @@ class InvarianceController:
         if ok and G is not None and len(G):
             ok = bool(np.all(G @ u - h <= tol))
         return ok
-
-    def _socp(self, a, A, b, rep_active, flags) -> QPResult:
-        """(5.3.29): clarabel (with the kept repulsive rows, then without) -> analytic (5.3.30), clipped."""
-        s = self.s
-        if s.socp_solver == "clarabel":
-            G = A[rep_active] if s.socp_keep_repulsive else None
-            h = b[rep_active] if s.socp_keep_repulsive else None
-            if self._socp_cl is None or self._socp_cl.r != float(s.socp_radius):
-                self._socp_cl = ClarabelSocp(self.n, s.socp_radius, self.lb, self.ub)
-            r = self._socp_cl.solve(a, G, h)
-            if not self._socp_usable(r, G, h) and G is not None and len(G):
-                flags.append(f"{r.solver}_{r.label}")
-                flags.append("socp_repulsive_rows_dropped")
-                r = self._socp_cl.solve(a)
-            if self._socp_usable(r):
-                return r
-            flags.append(f"{r.solver}_{r.label}")
-        r = socp_analytic(a, s.socp_radius)
-        bounded = np.isfinite(self.lb).any() or np.isfinite(self.ub).any()
-        if bounded and r.u is not None:
-            u = self._clip(r.u)
-            if np.any(u != r.u):
-                flags.append("socp_clipped_to_bounds")
-            r.u = u
-        return r
