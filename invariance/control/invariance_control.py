@@ -467,7 +467,7 @@ class InvarianceController:
                     best = self._socp_rate(A[i], b[i], A[rep], b[rep] + c[rep], flags)
                     if best > 0:
                         flags.append("prep_rise_unavoidable")  # no admissible input lowers h_p now
-                    c[i] = max(c[i], best)
+                    c[i] = max(c[i], best) if dt else best  # dt None: -y_p/dt = -inf
             if rec.any():
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
         else:

@@ -75,9 +75,12 @@ def test_overshoot_is_first_order_in_the_time_step():
     robot, ev, q0, x0, v = safe_setup("planar2")
     res = []
     for dt, steps in ((1e-3, 2500), (5e-4, 5000)):
-        ctl = InvarianceController(ev, PDNominal(q0, 4.0, 4.0), InvarianceSettings(solver="analytic"))
+        ctl = InvarianceController(ev, PDNominal(q0, 4.0, 4.0), InvarianceSettings(solver="analytic", dt=None))
         res.append(simulate(robot, ctl, q0, x0, v, steps, dt=dt)[0][0])
-    assert res[0] > 0 and 0.4 < res[1] / res[0] < 0.6, res
+    assert res[0] > 0 and 0.4 < res[1] / res[0] < 0.6, res  # (5.2.13)/(5.2.15) as printed (dt=None)
+    # the sampled rule (dt given) removes the first-order overshoot: what is left is O(dt²)
+    ctl = InvarianceController(ev, PDNominal(q0, 4.0, 4.0), InvarianceSettings(solver="analytic", dt=1e-3))
+    assert simulate(robot, ctl, q0, x0, v, 2500, dt=1e-3)[0][0] < 1e-5
 
 
 @pytest.mark.parametrize("name", ["planar2", pytest.param("indy7", marks=pytest.mark.slow)])
@@ -123,18 +126,18 @@ def test_several_points_and_objects(solver):
     assert not (flags - {"analytic_violates_bounds"})
 
 
-@pytest.mark.parametrize("restoring", [0.0, 20.0])
+@pytest.mark.parametrize("restoring", [False, True])
 def test_joint_position_limits_are_invariant(restoring):
     """Joint limits as h = q - q_max + T q̇ ≤ 0. The sampled switch lets y overshoot by about
     ẏ(U_nom)·dt at the first crossing (3.2e-3 here); (5.2.15) with ẏ ≤ 0 then holds it there, and
-    the optional restoring term ẏ ≤ -α y (α = ``restoring_gain``) brings it back to 0."""
+    the sampled rule ẏ ≤ -y/dt (``dt`` given) does not let it overshoot."""
     robot, model = robot_model("planar2")
     hi = np.array([0.5, 0.8])
     jl = joint_position_limits(-hi, hi, T=0.1)
     ev = ConstraintSet(model, [ControlPoint(frame="tool")], 1).add(jl).build()
     target = np.array([1.5, -2.0])  # outside the limits
     ctl = InvarianceController(ev, PDNominal(target, 20.0, 3.0),
-                               InvarianceSettings(solver="osqp", restoring_gain=restoring))
+                               InvarianceSettings(solver="osqp", dt=1e-3 if restoring else None))
     q, dq, qmax, qmin = np.zeros(2), np.zeros(2), -np.inf, np.inf
     for k in range(2000):
         u, info = ctl.step(q, dq, None, k * 1e-3)
@@ -142,8 +145,8 @@ def test_joint_position_limits_are_invariant(restoring):
         qmax, qmin = np.maximum(qmax, q), np.minimum(qmin, q)
     assert qmax[0] < hi[0] + 5e-3 and qmin[1] > -hi[1] - 5e-3
     assert q[0] > hi[0] - 0.02 and q[1] < -hi[1] + 0.02  # pressed against the limits
-    if restoring > 0:
-        assert abs(q[0] - hi[0]) < 1e-5 and abs(q[1] + hi[1]) < 1e-5
+    if restoring:
+        assert qmax[0] < hi[0] + 1e-5 and abs(q[0] - hi[0]) < 1e-5 and abs(q[1] + hi[1]) < 1e-5
     else:
         assert q[0] - hi[0] > 1e-3  # the overshoot is held, not removed (thesis behaviour)
 
@@ -187,6 +190,8 @@ class FakeEvaluator:
 
 
 def controller(ev, u_nom, **kw):
+    """Synthetic rows with the rule as printed (dt=None: ẏ ≤ 0 on the active rows) unless dt is given."""
+    kw.setdefault("dt", None)
     return InvarianceController(ev, lambda q, dq, t: np.asarray(u_nom, float), InvarianceSettings(**kw))
 
 
@@ -232,7 +237,8 @@ def test_worst_case_preparatory_row_drives_the_socp():
     for socp in ("analytic", "clarabel"):
         u, info = controller(ev, [0.0, 0.0], socp_radius=3.0, socp_solver=socp).step(np.zeros(2), np.zeros(2))
         assert info.mode == Mode.DANGEROUS_INITIAL and info.prep_row == 3
-        np.testing.assert_allclose(u, [0.0, -3.0], atol=1e-6)
+        # every violated preparatory row gets its SOCP rate ẏ*_p (A_p U = -r‖A_p‖): U_0 ≤ -3, 2 U_1 ≤ -6
+        np.testing.assert_allclose(u, [-3.0, -3.0], atol=1e-6)
     # preparatory rows are ignored while their repulsive rows are inactive (section 5.3.3)
     ev.y[:2] = -0.5
     u, info = controller(ev, [0.0, 0.0]).step(np.zeros(2), np.zeros(2))

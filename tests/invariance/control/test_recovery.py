@@ -1,0 +1,140 @@
+"""Recovery from a dangerous state and the sampled-data rule of the invariance controller
+(issue 13, items 2-3): the SOCP keeps the repulsive rows, h_p does not rise, modes do not chatter,
+and random safe starts stay in the set (tools/invariance_starts.py)."""
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from invariance.constraints.constraint_set import ConstraintValues
+from invariance.control.invariance_control import InvarianceController, InvarianceSettings, Mode
+
+DT = 1e-3
+
+
+def _tool():
+    name = "invariance_starts_tool"
+    if name not in sys.modules:
+        path = Path(__file__).resolve().parents[3] / "tools" / "invariance_starts.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+class Rows:
+    """y, A, b of a repulsive row (0) and its preparatory row (1), changed by the test."""
+
+    def __init__(self, y, A, b):
+        self.y, self.A, self.b = np.asarray(y, float), np.asarray(A, float), np.asarray(b, float)
+        self.m, self.n = self.A.shape
+        self.kind, self.partner = np.array([0, 1]), np.array([-1, 0])
+
+    def evaluate(self, q, dq, objects=None, input="acceleration"):
+        return ConstraintValues(self.y.copy(), self.A.copy(), self.b.copy(), self.kind, self.partner, (),
+                                np.zeros(self.m, bool))
+
+
+def _ctl(ev, u_nom, **kw):
+    s = InvarianceSettings(solver="osqp", socp_radius=5.0, accel_lower=-10.0, accel_upper=10.0, dt=DT, **kw)
+    return InvarianceController(ev, lambda q, dq, t: np.asarray(u_nom, float), s)
+
+
+def _conflict():
+    # the repulsive row is on its boundary and the nominal input pushes it out; lowering h_p fastest
+    # (U along -A_p = (-1, -1)) would push it out too: A_r U = -U_0 ≤ b_r
+    return Rows([0.0, 0.5], [[-1.0, 0.0], [1.0, 1.0]], [0.0, 0.0])
+
+
+def test_socp_keeps_the_repulsive_row():
+    ev = _conflict()
+    u, info = _ctl(ev, [-1.0, 0.0]).step(np.zeros(2), np.zeros(2))
+    assert info.mode == Mode.DANGEROUS_INITIAL and info.prep_row == 1
+    yd = ev.A @ u - ev.b
+    assert yd[0] <= 1e-6  # the repulsive row holds: A_r U ≤ b_r (ẏ_r ≤ -y_r/dt = 0)
+    assert yd[1] < -1.0  # h_p decreases, at the SOCP's rate
+    # as printed ((5.3.29) without the repulsive rows) the steepest descent would violate it
+    u0 = -5.0 * ev.A[1] / np.linalg.norm(ev.A[1])
+    assert (ev.A @ u0 - ev.b)[0] > 1.0
+
+
+def test_h_p_does_not_rise_in_recovery():
+    ev = _conflict()
+    ctl = _ctl(ev, [-3.0, 4.0])  # the nominal input raises h_p (A_p U_nom = 1 > 0)
+    for yp in (0.5, 0.3, 0.1, 0.04, 0.01):
+        ev.y[1] = yp
+        u, info = ctl.step(np.zeros(2), np.zeros(2))
+        yd = ev.A @ u - ev.b
+        assert info.mode == Mode.DANGEROUS_INITIAL
+        assert yd[1] <= 1e-6 and yd[0] <= 1e-6, (yp, yd)
+
+
+def test_recovery_hysteresis():
+    """Enter at y_p > prep_violation_tol, leave at y_p ≤ 0; between, the label keeps its state."""
+    ev = _conflict()
+    ctl = _ctl(ev, [-1.0, 0.0], prep_violation_tol=0.05)
+    modes = []
+    for yp in (0.03, 0.06, 0.03, 0.01, -0.001, 0.03, 0.04, 0.03, 0.06):
+        ev.y[1] = yp
+        modes.append(ctl.step(np.zeros(2), np.zeros(2))[1].mode)
+    D, C = Mode.DANGEROUS_INITIAL, Mode.CORRECTIVE
+    assert modes == [C, D, D, D, C, C, C, C, D]
+
+
+def test_sampled_rule_holds_a_row_within_dt_squared():
+    """A single row y with ẏ = U - b on a double integrator: the rule ẏ ≤ -y/dt keeps y ≤ O(dt²)."""
+    class One:
+        m, n = 1, 1
+        kind, partner = np.array([0]), np.array([-1])
+
+        def __init__(self):
+            self.y = -0.05
+
+        def evaluate(self, q, dq, objects=None, input="acceleration"):
+            return ConstraintValues(np.array([self.y]), np.array([[1.0]]), np.array([0.0]), self.kind,
+                                    self.partner, (), np.zeros(1, bool))
+
+    ev = One()
+    ctl = InvarianceController(ev, lambda q, dq, t: np.array([3.0]), InvarianceSettings(solver="osqp", dt=DT))
+    ymax = -np.inf
+    for k in range(300):
+        u, _ = ctl.step(np.zeros(1), np.zeros(1), None, k * DT)
+        ev.y += DT * float(u[0])  # y is the integral of ẏ = U
+        ymax = max(ymax, ev.y)
+    assert -1e-9 < ymax < 1e-9  # with dt = None (as printed) the overshoot is ẏ(U_nom)·dt = 3e-3
+    ctl = InvarianceController(ev, lambda q, dq, t: np.array([3.0]), InvarianceSettings(solver="osqp", dt=None))
+    ev.y, ymax = -0.05, -np.inf
+    for k in range(300):
+        u, _ = ctl.step(np.zeros(1), np.zeros(1), None, k * DT)
+        ev.y += DT * float(u[0])
+        ymax = max(ymax, ev.y)
+    assert ymax > 1e-3
+
+
+def test_sampled_rule_respects_the_bounds():
+    """Outside the set, -y/dt is capped by the fastest decrease the bounds allow (feasible)."""
+    ev = Rows([0.5, -1.0], [[2.0, 0.0], [0.0, 0.0]], [1.0, 0.0])
+    u, info = _ctl(ev, [0.0, 0.0]).step(np.zeros(2), np.zeros(2))
+    assert info.status.value == "solved" and info.mode == Mode.CORRECTIVE
+    np.testing.assert_allclose(u[0], -10.0, atol=1e-5)
+
+
+def test_random_safe_starts_fast():
+    tool = _tool()
+    res = tool.run_starts(1, seed=0, duration=0.8)
+    s = tool.summary(res)
+    assert s["left"] == 0 and s["max_excess_r"] < 1e-3, s
+
+
+@pytest.mark.slow
+def test_random_safe_starts_100():
+    tool = _tool()
+    res = tool.run_starts(100, seed=0)
+    s = tool.summary(res)
+    assert s["left"] == 0 and s["max_excess_r"] < 1e-3, s
+    assert s["switches_max"] <= 200, s
