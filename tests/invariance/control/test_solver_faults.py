@@ -176,9 +176,11 @@ def test_socp_clarabel_fault_falls_back_to_the_analytic_socp(monkeypatch, how):
     for keep in (False, True):
         u, info = controller(ev, [0.0, 0.0], socp_radius=3.0, socp_solver="clarabel",
                              socp_keep_repulsive=keep).step(np.zeros(2), np.zeros(2))
-        assert info.mode == Mode.DANGEROUS_INITIAL and info.solver == "socp_analytic" and info.prep_row == 3
+        # the SOCP only gives the preparatory rows' rate ẏ*_p (here the analytic one: A_p U = -r‖A_p‖);
+        # the input is the QP's (OSQP: Clarabel is broken), U_0 ≤ -3 and 2 U_1 ≤ -6
+        assert info.mode == Mode.DANGEROUS_INITIAL and info.solver == "osqp" and info.prep_row == 3
         assert f"socp_clarabel_{'error:RuntimeError' if how == 'raise' else 'max_iter'}" in info.flags
-        np.testing.assert_allclose(u, [0.0, -3.0], atol=1e-12)
+        np.testing.assert_allclose(u, [-3.0, -3.0], atol=1e-6)
 
 
 def test_every_failure_keeps_the_command_finite(monkeypatch):
