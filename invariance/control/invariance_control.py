@@ -5,18 +5,48 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
 :class:`~invariance.constraints.constraint_set.ConstraintEvaluator`:
 
 1. U_nom from the nominal controller.
-2. Active set (5.2.13): I = {i : y_i ≥ 0 and ẏ_i(U_nom) ≥ 0}. A preparatory row is considered
-   only while the repulsive row of the same point and object is active (section 5.3.3).
-3. Dangerous initial state (5.3.29): if some considered preparatory row is outside its invariant
-   set (y_p > ``prep_violation_tol``), the input is the SOCP min A_p U s.t. ‖U‖ ≤ r for the row in
-   the worst situation (largest y_p: the worst-case rule of section 4.4.2), analytically
-   (U = -r A_pᵀ/‖A_p‖) or with Clarabel (then also with the acceleration bounds, and optionally
-   keeping the active repulsive rows as A_r U ≤ b_r).
-4. Otherwise U = U_nom if I is empty (5.2.12), else the corrective input (5.2.15) closest to
-   U_nom with lb ≤ U ≤ ub: analytic (5.2.16) when it applies and respects the bounds, else OSQP
-   (persistent, warm-started) or Clarabel. In a sampled loop y overshoots 0 by about
-   ẏ(U_nom)·dt at the first crossing, which (5.2.15) then holds; ``restoring_gain`` α > 0 replaces
-   ẏ ≤ 0 by ẏ ≤ -α max(y, 0) on the active rows, which brings y back to 0 (default 0: as printed).
+2. Active set, sampled (``dt`` = the control period T; ``dt=None``: (5.2.13) as printed,
+   I = {i : y_i ≥ 0 and ẏ_i(U_nom) ≥ 0}):
+
+       I = {i : y_i + T ẏ_i(U_nom) ≥ 0}      (U_nom would leave the set within one step)
+
+   A preparatory row is considered while the repulsive row of the same point and object is in I
+   (section 5.3.3), or while it is in recovery (4.).
+3. Rates (the sampled-data rule). Each enforced row gets ẏ_i = A_i U - b_i ≤ c_i with
+
+       c_i = max(-y_i / T,  ẏ_min,i),   ẏ_min,i = min_{lb ≤ U ≤ ub} A_i U - b_i
+                                                = Σ_j min(A_ij lb_j, A_ij ub_j) - b_i,
+
+   so that the first-order prediction y_i(t + T) ≈ y_i + T ẏ_i ≤ 0 (a row is driven to 0 within
+   one step instead of being held at the overshoot ẏ(U_nom)·T of its first crossing, which (5.2.15)
+   with ẏ ≤ 0 leaves), and never asks for more than the bounds give (a single row is always
+   feasible; what is left over one step is the second-order term ½ T² ÿ, which does not
+   accumulate because every step starts from the measured y). (dt None: c_i = 0.)
+4. Recovery, the dangerous initial state (5.3.29) as one QP. For a considered preparatory row p
+   with y_p > 0 (its repulsive row is the partner r):
+
+       ẏ*_p = min A_p U - b_p  s.t.  ‖U‖ ≤ r_socp,  lb ≤ U ≤ ub,  A_j U - b_j ≤ c_j for every
+              repulsive row j with y_j + T ẏ_max,j ≥ 0     (ẏ_max,j = max_{lb≤U≤ub} A_j U - b_j:
+              the rows some admissible input could push out within one step; all kept in the QP)
+       c_p  = max(-y_p / T, ẏ*_p)
+
+   ((5.3.29) with the repulsive rows kept, Clarabel; ``socp_keep_repulsive=False`` or a failed
+   solve: without them, then the analytic (5.3.30) clipped to the bounds). The input is always
+   the QP of 5.: the closest input to U_nom that keeps the repulsive rows (c_j) and lowers h_p at
+   the best rate they allow, so a repulsive row is never traded for h_p, and h_p does not rise
+   whenever some admissible input lowers it (ẏ*_p ≤ 0; flag ``prep_rise_unavoidable`` when none
+   does). c_p is continuous in y_p (the input law has no switch at the threshold). The label
+   has hysteresis: row p enters recovery (mode DANGEROUS_INITIAL) when y_p > ``prep_violation_tol``
+   with its repulsive row in I, and stays in it (and considered) while
+
+       y_p > 0   and   y_r + T ẏ_max,r ≥ 0   (the object can still reach the set within a step);
+
+   it leaves when y_p ≤ 0 (h_p restored) or the repulsive row is out of one step's reach.
+5. U = U_nom if no row is enforced (5.2.12), else the corrective input (5.2.15) with these rates,
+   min ‖U - U_nom‖² s.t. A_I U ≤ b_I + c_I, lb ≤ U ≤ ub: analytic (5.2.16) when it applies and
+   respects the bounds, else OSQP (persistent, warm-started) or Clarabel. A row left out of I
+   (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
+   QP solved once more (flag ``rows_added``).
 
 Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,) raise
 :class:`~invariance.errors.InputShapeError`. Everything else never raises and never returns NaN;
@@ -59,10 +89,9 @@ Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,)
   an INFEASIBLE answer is a property of the rows, not a solver fault: it skips the remaining QP
   solvers (the analytic solution is still tried, then the relaxed QP);
 
-      SOCP (5.3.29): clarabel (with the repulsive rows, then without them)
-                     -> the analytic solution (5.3.30), clipped to the bounds
-                     -> the corrective QP chain above; analytic (5.3.30) never fails (A_p = 0
-                        gives U = 0, status DEGENERATE).
+      SOCP (5.3.29), only for the rate ẏ*_p of 4.: clarabel (with the repulsive rows, then
+                     without them) -> the analytic solution (5.3.30), clipped to the bounds
+                     (never fails: A_p = 0 gives U = 0); the input is always the QP chain's.
 """
 from __future__ import annotations
 
@@ -447,8 +476,8 @@ class InvarianceController:
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
             considered = prep & (p_none | active[p_idx] & p_has)
-            ymax = self._max_rates(A, b) if dt else None
-            near = (y + dt * ymax >= 0) if dt else active  # could leave the set within one step
+            # the rows some admissible input could push out within one step
+            near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
             # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
             rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
             rec |= considered & (y > self.s.prep_violation_tol)  # ... and starts at y_p > tol
@@ -549,6 +578,10 @@ class InvarianceController:
             flags.append(f"{r.solver}_{r.label}")
             if keep:
                 flags.append("socp_repulsive_rows_dropped")
+                r = self._socp_cl.solve(a)
+                if self._socp_usable(r):
+                    return float(a @ r.u - bp)
+                flags.append(f"{r.solver}_{r.label}")
         r = socp_analytic(a, s.socp_radius)
         u = self._clip(r.u) if r.u is not None else np.zeros(self.n)
         return float(a @ u - bp)
