@@ -30,8 +30,10 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
               the rows some admissible input could push out within one step; all kept in the QP)
        c_p  = max(-y_p / T, ẏ*_p)
 
-   ((5.3.29) with the repulsive rows kept, Clarabel; ``socp_keep_repulsive=False`` or a failed
-   solve: without them, then the analytic (5.3.30) clipped to the bounds). The input is always
+   ((5.3.29) with the repulsive rows kept, Clarabel; if the rows need more than the ball gives,
+   the ball ‖U‖ ≤ ‖max(|lb|, |ub|)‖ around the bounds' box instead, where each row alone is
+   feasible by the choice of c_j; ``socp_keep_repulsive=False`` or a failed solve: without the
+   rows, then the analytic (5.3.30) clipped to the bounds). The input is always
    the QP of 5.: the closest input to U_nom that keeps the repulsive rows (c_j) and lowers h_p at
    the best rate they allow, so a repulsive row is never traded for h_p, and h_p does not rise
    whenever some admissible input lowers it (ẏ*_p ≤ 0; flag ``prep_rise_unavoidable`` when none
@@ -257,6 +259,9 @@ class InvarianceController:
         if self.s.socp_solver not in ("analytic", "clarabel"):
             raise SolverError(f"socp_solver must be 'analytic' or 'clarabel', got {self.s.socp_solver!r}")
         self._socp_cl: ClarabelSocp | None = None  # built on first use (kept while socp_radius is unchanged)
+        self._socp_box: ClarabelSocp | None = None  # the same with the ball around the bounds' box
+        box = np.maximum(np.abs(self.lb), np.abs(self.ub))
+        self._box_radius = float(np.linalg.norm(box)) if np.isfinite(box).all() else None
         self.command = Command.TORQUE if self.s.input == "torque" else Command.ACCELERATION
         self._dq_last = np.zeros(n)  # the last finite q̇ (the brake of a sensor fault)
         cset = getattr(evaluator, "cset", None)
@@ -576,6 +581,17 @@ class InvarianceController:
             if self._socp_usable(r, G if keep else None, h if keep else None):
                 return float(a @ r.u - bp)
             flags.append(f"{r.solver}_{r.label}")
+            if keep and self._box_radius is not None:
+                # the rows need more than the ball ‖U‖ ≤ r gives: the ball around the box instead
+                # (each row alone is feasible within the bounds by the choice of c_j)
+                if self._socp_box is None:
+                    self._socp_box = ClarabelSocp(self.n, self._box_radius, self.lb, self.ub)
+                rb = self._socp_box.solve(a, G, h)
+                if rb.u is not None and (rb.ok or rb.status == SolveStatus.INACCURATE) and bool(
+                        np.all(G @ rb.u - h <= 1e-6)):
+                    flags.append("socp_ball_widened")
+                    return float(a @ rb.u - bp)
+                flags.append(f"{rb.solver}_box_{rb.label}")
             if keep:
                 flags.append("socp_repulsive_rows_dropped")
                 r = self._socp_cl.solve(a)
