@@ -20,7 +20,10 @@ No PyBullet: the numbers are the controller's own y = h - threshold at every sam
 start: the largest y of the repulsive rows (``excess_r``) and of the preparatory rows while they
 are considered (``excess_p``), the largest rise of y_p over one step of the dangerous-initial-state
 mode (``prep_rise``), the number of mode changes (``switches``) and of relaxed QPs. A start
-*leaves the set* when excess_r > tol (1e-3). Exit status 1 if any start leaves it.
+*leaves the set* when excess_r > tol (1e-3); it is *bound-limited* when at some step a row that
+was out could not be held by any input within the acceleration bounds (the controller's flag
+``rate_capped_by_bounds``: ẏ_min > -y/dt): from such a start {h ≤ threshold} is not reachable
+again at once, whatever the rule. Exit status 1 if any start leaves the set.
 """
 from __future__ import annotations
 
@@ -54,6 +57,12 @@ class StartResult:
     relaxed: int
     modes: dict = field(default_factory=dict)
     first_violation: int = -1
+    capped: int = 0  # steps on which some out-of-set row could not be held within the bounds
+
+    @property
+    def bound_limited(self) -> bool:
+        """True when the bounds alone made a row rise (no admissible input held it) at some step."""
+        return self.capped > 0
 
     def left(self, tol: float = 1e-3) -> bool:
         """True when a repulsive row went more than ``tol`` above its threshold."""
@@ -118,7 +127,7 @@ class Harness:
         q, dq = q0.copy(), np.zeros(self.n)
         dt = self.dt
         ex_r = ex_p = rise = -np.inf
-        switches = relaxed = 0
+        switches = relaxed = capped = 0
         first = -1
         modes: dict[str, int] = {}
         last_mode, last_yp = None, None
@@ -142,6 +151,7 @@ class Harness:
             if last_mode is not None and info.mode != last_mode:
                 switches += 1
             relaxed += info.status.value == "relaxed"
+            capped += "rate_capped_by_bounds" in info.flags
             modes[info.mode.value] = modes.get(info.mode.value, 0) + 1
             if trace:
                 rows.append((i, info.mode.value, yr, yp, info.label, ",".join(info.flags)))
@@ -149,7 +159,7 @@ class Harness:
             u = np.minimum(np.maximum(u, self.lb), self.ub)
             q, dq = q + dq * dt + 0.5 * u * dt * dt, dq + u * dt
         res = StartResult(k, float(v), float(d0), float(ex_r), float(ex_p) if np.isfinite(ex_p) else np.nan,
-                          float(rise) if np.isfinite(rise) else 0.0, switches, relaxed, modes, first)
+                          float(rise) if np.isfinite(rise) else 0.0, switches, relaxed, modes, first, capped)
         return (res, rows) if trace else res
 
 
@@ -178,6 +188,7 @@ def summary(results: list[StartResult], tol: float = 1e-3) -> dict:
             "max_prep_rise": float(max(r.prep_rise for r in results)),
             "switches_max": int(sw.max()), "switches_mean": float(sw.mean()),
             "relaxed_runs": int(sum(r.relaxed > 0 for r in results)),
+            "left_bound_limited": int(sum(r.left(tol) and r.bound_limited for r in results)),
             "dangerous_runs": int(sum(r.modes.get("dangerous_initial", 0) > 0 for r in results)),
             "worst": [k for k in np.argsort(-ex)[:5].tolist()]}
 
@@ -215,7 +226,7 @@ def main(argv=None) -> int:
     for r in res:
         if r.left(a.tol):
             print(f"start {r.k}: excess_r={r.excess_r:.4f} excess_p={r.excess_p:.4f} rise={r.prep_rise:.4f} "
-                  f"switches={r.switches} relaxed={r.relaxed} first={r.first_violation} {r.modes}")
+                  f"switches={r.switches} relaxed={r.relaxed} capped={r.capped} first={r.first_violation} {r.modes}")
     print({**s, "seconds": round(el, 1)})
     return 1 if s["left"] else 0
 

@@ -513,6 +513,8 @@ class InvarianceController:
             if (u != u_nom).any():
                 flags.append("nominal_clipped")
             return u, Mode.NOMINAL, "none", SolveStatus.SOLVED, idx, -1, 0.0
+        if dt and bool(np.any(c[idx] > 0)) and bool(np.any((c[idx] > 0) & (y[idx] >= 0))):
+            flags.append("rate_capped_by_bounds")  # no admissible input holds a row that is out: it rises
         AI, bI = A[idx], b[idx] + c[idx]  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
         nz = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))  # ‖A_i‖ (as np.linalg.norm)
         if nz.all():
