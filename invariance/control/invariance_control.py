@@ -32,8 +32,11 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
 
    ((5.3.29) with the repulsive rows kept, Clarabel; if the rows need more than the ball gives,
    the ball ‖U‖ ≤ ‖max(|lb|, |ub|)‖ around the bounds' box instead, where each row alone is
-   feasible by the choice of c_j; ``socp_keep_repulsive=False`` or a failed solve: without the
-   rows, then the analytic (5.3.30) clipped to the bounds). The input is always
+   feasible by the choice of c_j, its rate capped at (5.3.29)'s own -r‖A_p‖ - b_p; ``socp_keep_repulsive=False`` or a failed solve: without the
+   rows, then the analytic (5.3.30) clipped to the bounds). A repulsive row no admissible input
+   holds (c_j = ẏ_min,j > -y_j/T: it has lost its authority, e.g. A_r ≈ 0 along a singular
+   direction) is dropped while a preparatory row recovers (flag ``repulsive_rows_lost``): that is
+   the case the preparatory constraint exists for. The input is always
    the QP of 5.: the closest input to U_nom that keeps the repulsive rows (c_j) and lowers h_p at
    the best rate they allow, so a repulsive row is never traded for h_p, and h_p does not rise
    whenever some admissible input lowers it (ẏ*_p ≤ 0; flag ``prep_rise_unavoidable`` when none
@@ -494,6 +497,13 @@ class InvarianceController:
             if viol.any():
                 if dt:  # every repulsive row some admissible input could push out within one step
                     active |= is_cart & near & (True if use is None else use)
+                    # a repulsive row no admissible input holds (rate capped by the bounds: it has
+                    # lost its authority, e.g. A_r ≈ 0 along a singular direction) is left to the
+                    # preparatory rows (section 5.3.3): kept neither in the SOCP nor in the QP
+                    lost = active & is_cart & (c > -y / dt)
+                    if lost.any():
+                        flags.append("repulsive_rows_lost")
+                        active &= ~lost
                 rep = active & is_cart
                 for i in np.flatnonzero(viol):
                     if vals.prep_repeated[i]:
@@ -592,7 +602,8 @@ class InvarianceController:
                 if rb.u is not None and (rb.ok or rb.status == SolveStatus.INACCURATE) and bool(
                         np.all(G @ rb.u - h <= 1e-6)):
                     flags.append("socp_ball_widened")
-                    return float(a @ rb.u - bp)
+                    # never asked faster than (5.3.29) itself, -r‖A_p‖ - b_p: the ball r bounds the effort
+                    return max(float(a @ rb.u - bp), -float(s.socp_radius) * float(np.linalg.norm(a)) - bp)
                 flags.append(f"{rb.solver}_box_{rb.label}")
             if keep:
                 flags.append("socp_repulsive_rows_dropped")
