@@ -28,17 +28,20 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
        ẏ*_p = min A_p U - b_p  s.t.  ‖U‖ ≤ r_socp,  lb ≤ U ≤ ub,  A_j U - b_j ≤ c_j for every
               repulsive row j with y_j + T ẏ_max,j ≥ 0     (ẏ_max,j = max_{lb≤U≤ub} A_j U - b_j:
               the rows some admissible input could push out within one step; all kept in the QP)
-       c_p  = max(-y_p / T, ẏ*_p)
+       c_p  = max(-y_p / T, ẏ*_p + ½|ẏ*_p|)
 
    ((5.3.29) with the repulsive rows kept, Clarabel; if the rows need more than the ball gives,
    the ball ‖U‖ ≤ ‖max(|lb|, |ub|)‖ around the bounds' box instead, where each row alone is
-   feasible by the choice of c_j, its rate capped at (5.3.29)'s own -r‖A_p‖ - b_p; ``socp_keep_repulsive=False`` or a failed solve: without the
-   rows, then the analytic (5.3.30) clipped to the bounds). A repulsive row no admissible input
-   holds (c_j = ẏ_min,j > -y_j/T: it has lost its authority, e.g. A_r ≈ 0 along a singular
-   direction) is dropped while a preparatory row recovers (flag ``repulsive_rows_lost``): that is
+   feasible by the choice of c_j, its rate capped at (5.3.29)'s own -r‖A_p‖ - b_p;
+   ``socp_keep_repulsive=False`` or a failed solve: without the rows, then the analytic (5.3.30)
+   clipped to the bounds). Asking for ẏ*_p itself would leave the QP only the SOCP's optimal face
+   (measure zero: OSQP and Clarabel then disagree on feasibility); half of it (or 1.5 times an
+   unavoidable rise) keeps an interior point. A repulsive row no admissible input holds
+   (c_j = ẏ_min,j > -y_j/T: it has lost its authority, e.g. A_r ≈ 0 along a singular direction)
+   is dropped while a preparatory row recovers (flag ``repulsive_rows_lost``): that is
    the case the preparatory constraint exists for. The input is always
    the QP of 5.: the closest input to U_nom that keeps the repulsive rows (c_j) and lowers h_p at
-   the best rate they allow, so a repulsive row is never traded for h_p, and h_p does not rise
+   half the best rate they allow, so a repulsive row is never traded for h_p, and h_p does not rise
    whenever some admissible input lowers it (ẏ*_p ≤ 0; flag ``prep_rise_unavoidable`` when none
    does). c_p is continuous in y_p (the input law has no switch at the threshold). The label
    has hysteresis: row p enters recovery (mode DANGEROUS_INITIAL) when y_p > ``prep_violation_tol``
@@ -87,7 +90,8 @@ Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,)
       QP (5.2.15):   the configured solver (analytic | osqp | clarabel | qpsolvers:<name>)
                      -> the other QP solver (osqp <-> clarabel; analytic and qpsolvers: osqp,
                         then clarabel)
-                     -> the analytic solution (5.2.16), if it applies and respects lb ≤ U ≤ ub
+                     -> the analytic solution (5.2.16), if it applies, respects lb ≤ U ≤ ub and
+                        is the QP's (every multiplier ≥ 0; else flag analytic_negative_multiplier)
                      -> the relaxed least-violation QP (status RELAXED, flag ``infeasible_relaxed``)
                      -> the brake clip(-k_brake q̇) (mode FALLBACK, flag ``fallback_brake``);
 
@@ -289,7 +293,12 @@ class InvarianceController:
             if qp is None:  # analytic (5.2.16)
                 r = analytic_correction(u_nom, A, b)
                 if r.ok and self._in_bounds(r.u):
-                    return r
+                    # (5.2.16) is the QP's solution only if every multiplier is ≥ 0: U = U_nom - Aᵀμ
+                    mu = -np.linalg.lstsq(A.T, r.u - u_nom, rcond=None)[0]
+                    if bool(np.all(mu >= -1e-9 * (1.0 + np.abs(mu).max(initial=0.0)))):
+                        return r
+                    flags.append("analytic_negative_multiplier")
+                    continue
                 flags.append("analytic_" + ((r.detail or r.status.value) if not r.ok else "violates_bounds"))
                 continue
             if infeasible:
@@ -511,6 +520,7 @@ class InvarianceController:
                     best = self._socp_rate(A[i], b[i], A[rep], b[rep] + c[rep], flags)
                     if best > 0:
                         flags.append("prep_rise_unavoidable")  # no admissible input lowers h_p now
+                    best += 0.5 * abs(best)  # half the best rate: the QP keeps an interior point
                     c[i] = max(c[i], best) if dt else best  # dt None: -y_p/dt = -inf
             if rec.any():
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])

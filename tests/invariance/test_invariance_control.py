@@ -125,7 +125,7 @@ def test_several_points_and_objects(solver):
     ymax, dmin, modes, flags = simulate(robot, ctl, q0, x0, v, 2500, points=("tool", "link5", "link4"))
     assert ev.m == 6 and modes.get(Mode.CORRECTIVE, 0) > 100
     assert ymax.max() < 5e-3, ymax
-    assert not (flags - {"analytic_violates_bounds"})
+    assert not (flags - {"analytic_violates_bounds", "analytic_negative_multiplier"})  # then OSQP
 
 
 @pytest.mark.parametrize("restoring", [False, True])
@@ -239,8 +239,8 @@ def test_worst_case_preparatory_row_drives_the_socp():
     for socp in ("analytic", "clarabel"):
         u, info = controller(ev, [0.0, 0.0], socp_radius=3.0, socp_solver=socp).step(np.zeros(2), np.zeros(2))
         assert info.mode == Mode.DANGEROUS_INITIAL and info.prep_row == 3
-        # every violated preparatory row gets its SOCP rate ẏ*_p (A_p U = -r‖A_p‖): U_0 ≤ -3, 2 U_1 ≤ -6
-        np.testing.assert_allclose(u, [-3.0, -3.0], atol=1e-6)
+        # every violated preparatory row gets half its SOCP rate ẏ*_p = -r‖A_p‖: U_0 ≤ -1.5, 2 U_1 ≤ -3
+        np.testing.assert_allclose(u, [-1.5, -1.5], atol=1e-6)  # half the rate: c_p = ẏ*_p/2
     # preparatory rows are ignored while their repulsive rows are inactive (section 5.3.3)
     ev.y[:2] = -0.5
     u, info = controller(ev, [0.0, 0.0]).step(np.zeros(2), np.zeros(2))
