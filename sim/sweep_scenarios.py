@@ -84,8 +84,14 @@ def control_points(sweep: Sweep) -> tuple[ControlPoint, ...]:
 
 
 def _pick(rng: np.random.Generator, weights: dict) -> str:
-    names = list(weights)
-    w = np.array([weights[n] for n in names], float)
+    """A name of a sweep file's weighted axis: its names in sorted order, so that the draw does not
+    depend on the order of the keys in the file (the workers get the sweep as JSON with sorted keys)."""
+    names = sorted(weights)
+    return _choice(rng, names, [weights[n] for n in names])
+
+
+def _choice(rng: np.random.Generator, names: list[str], weights: list[float]) -> str:
+    w = np.array(weights, float)
     return names[int(rng.choice(len(names), p=w / w.sum()))]
 
 
@@ -186,7 +192,7 @@ def _actuation(rng: np.random.Generator, sweep: Sweep, data: dict) -> dict:
     axis = sweep.spec.axes.actuation
     if axis is None:
         return {"mode": "kinematic"}
-    mode = _pick(rng, {"kinematic": axis.kinematic, "dynamic": axis.dynamic})
+    mode = _choice(rng, ["kinematic", "dynamic"], [axis.kinematic, axis.dynamic])
     data["mode"] = mode
     if mode == "dynamic":
         data["actuation"] = {"pid_rate": axis.pid_rate, "bandwidth": axis.bandwidth}

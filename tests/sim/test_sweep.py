@@ -287,6 +287,23 @@ def test_exported_scenario_runs_identically_as_an_experiment(tmp_path, edit):
         assert m["first_contact_time"] == r["first_contact_time"]
 
 
+def test_a_scenario_does_not_depend_on_the_order_of_the_keys_and_export_draws_what_the_run_did(tmp_path):
+    """The workers get the sweep as JSON with sorted keys: the draws must not depend on key order
+    (once, --export wrote another scenario than the one the sweep ran when the kinds were not
+    listed alphabetically)."""
+    axes = ("  robots: [indy7]\n  approach:\n",
+            "  robots: [modman6, indy7]\n  approach:\n    kinds: {singular: 1, point: 1, crossing: 1}\n")
+    listed = load_sweep(_write(tmp_path, TINY.replace(*axes), "a.yaml"))
+    flipped = load_sweep(_write(tmp_path, TINY.replace(*axes).replace("[modman6, indy7]", "[indy7, modman6]").replace(
+        "{singular: 1, point: 1, crossing: 1}", "{crossing: 1, point: 1, singular: 1}"), "b.yaml"))
+    labels = [scenario(listed, k).labels for k in range(4)]
+    assert labels == [scenario(flipped, k).labels for k in range(4)]
+    assert len({lab["approach"] for lab in labels}) > 1
+    row = run_sweep(listed, tmp_path / "out", workers=0, only=[1], progress=False)[0]  # the sweep's own path
+    data = yaml.safe_load(export_scenario(listed, 1, tmp_path / "s1.yaml").read_text())
+    assert row["approach"] == labels[1]["approach"] and row["robot"] == labels[1]["robot"] == data["robot"]
+
+
 def test_cli_only_and_export(tmp_path, capsys):
     path = _write(tmp_path, TINY)
     assert main(["sweep", str(path), "--export", "1", str(tmp_path / "one.yaml")]) == 0
