@@ -5,18 +5,56 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
 :class:`~invariance.constraints.constraint_set.ConstraintEvaluator`:
 
 1. U_nom from the nominal controller.
-2. Active set (5.2.13): I = {i : y_i ≥ 0 and ẏ_i(U_nom) ≥ 0}. A preparatory row is considered
-   only while the repulsive row of the same point and object is active (section 5.3.3).
-3. Dangerous initial state (5.3.29): if some considered preparatory row is outside its invariant
-   set (y_p > ``prep_violation_tol``), the input is the SOCP min A_p U s.t. ‖U‖ ≤ r for the row in
-   the worst situation (largest y_p: the worst-case rule of section 4.4.2), analytically
-   (U = -r A_pᵀ/‖A_p‖) or with Clarabel (then also with the acceleration bounds, and optionally
-   keeping the active repulsive rows as A_r U ≤ b_r).
-4. Otherwise U = U_nom if I is empty (5.2.12), else the corrective input (5.2.15) closest to
-   U_nom with lb ≤ U ≤ ub: analytic (5.2.16) when it applies and respects the bounds, else OSQP
-   (persistent, warm-started) or Clarabel. In a sampled loop y overshoots 0 by about
-   ẏ(U_nom)·dt at the first crossing, which (5.2.15) then holds; ``restoring_gain`` α > 0 replaces
-   ẏ ≤ 0 by ẏ ≤ -α max(y, 0) on the active rows, which brings y back to 0 (default 0: as printed).
+2. Active set, sampled (``dt`` = the control period T; ``dt=None``: (5.2.13) as printed,
+   I = {i : y_i ≥ 0 and ẏ_i(U_nom) ≥ 0}):
+
+       I = {i : y_i + T ẏ_i(U_nom) ≥ 0}      (U_nom would leave the set within one step)
+
+   A preparatory row is considered while the repulsive row of the same point and object is in I
+   (section 5.3.3), or while it is in recovery (4.).
+3. Rates (the sampled-data rule). Each enforced row gets ẏ_i = A_i U - b_i ≤ c_i with
+
+       c_i = max(-y_i / T,  ẏ_min,i),   ẏ_min,i = min_{lb ≤ U ≤ ub} A_i U - b_i
+                                                = Σ_j min(A_ij lb_j, A_ij ub_j) - b_i,
+
+   so that the first-order prediction y_i(t + T) ≈ y_i + T ẏ_i ≤ 0 (a row is driven to 0 within
+   one step instead of being held at the overshoot ẏ(U_nom)·T of its first crossing, which (5.2.15)
+   with ẏ ≤ 0 leaves), and never asks for more than the bounds give (a single row is always
+   feasible; what is left over one step is the second-order term ½ T² ÿ, which does not
+   accumulate because every step starts from the measured y). (dt None: c_i = 0.)
+4. Recovery, the dangerous initial state (5.3.29) as one QP. For a considered preparatory row p
+   with y_p > 0 (its repulsive row is the partner r):
+
+       ẏ*_p = min A_p U - b_p  s.t.  ‖U‖ ≤ r_socp,  lb ≤ U ≤ ub,  A_j U - b_j ≤ c_j for every
+              repulsive row j with y_j + T ẏ_max,j ≥ 0     (ẏ_max,j = max_{lb≤U≤ub} A_j U - b_j:
+              the rows some admissible input could push out within one step; all kept in the QP)
+       c_p  = max(-y_p / T, ẏ*_p + ½|ẏ*_p|)
+
+   ((5.3.29) with the repulsive rows kept, Clarabel; if the rows need more than the ball gives,
+   the ball ‖U‖ ≤ ‖max(|lb|, |ub|)‖ around the bounds' box instead, where each row alone is
+   feasible by the choice of c_j, its rate capped at (5.3.29)'s own -r‖A_p‖ - b_p;
+   ``socp_keep_repulsive=False`` or a failed solve: without the rows, then the analytic (5.3.30)
+   clipped to the bounds). Asking for ẏ*_p itself would leave the QP only the SOCP's optimal face
+   (measure zero: OSQP and Clarabel then disagree on feasibility); half of it (or 1.5 times an
+   unavoidable rise) keeps an interior point. A repulsive row no admissible input holds
+   (c_j = ẏ_min,j > -y_j/T: it has lost its authority, e.g. A_r ≈ 0 along a singular direction)
+   is dropped while a preparatory row recovers (flag ``repulsive_rows_lost``): that is
+   the case the preparatory constraint exists for. The input is always
+   the QP of 5.: the closest input to U_nom that keeps the repulsive rows (c_j) and lowers h_p at
+   half the best rate they allow, so a repulsive row is never traded for h_p, and h_p does not rise
+   whenever some admissible input lowers it (ẏ*_p ≤ 0; flag ``prep_rise_unavoidable`` when none
+   does). c_p is continuous in y_p (the input law has no switch at the threshold). The label
+   has hysteresis: row p enters recovery (mode DANGEROUS_INITIAL) when y_p > ``prep_violation_tol``
+   with its repulsive row in I, and stays in it (and considered) while
+
+       y_p > 0   and   y_r + T ẏ_max,r ≥ 0   (the object can still reach the set within a step);
+
+   it leaves when y_p ≤ 0 (h_p restored) or the repulsive row is out of one step's reach.
+5. U = U_nom if no row is enforced (5.2.12), else the corrective input (5.2.15) with these rates,
+   min ‖U - U_nom‖² s.t. A_I U ≤ b_I + c_I, lb ≤ U ≤ ub: analytic (5.2.16) when it applies and
+   respects the bounds, else OSQP (persistent, warm-started) or Clarabel. A row left out of I
+   (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
+   QP solved once more (flag ``rows_added``).
 
 Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,) raise
 :class:`~invariance.errors.InputShapeError`. Everything else never raises and never returns NaN;
@@ -52,17 +90,17 @@ Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,)
       QP (5.2.15):   the configured solver (analytic | osqp | clarabel | qpsolvers:<name>)
                      -> the other QP solver (osqp <-> clarabel; analytic and qpsolvers: osqp,
                         then clarabel)
-                     -> the analytic solution (5.2.16), if it applies and respects lb ≤ U ≤ ub
+                     -> the analytic solution (5.2.16), if it applies, respects lb ≤ U ≤ ub and
+                        is the QP's (every multiplier ≥ 0; else flag analytic_negative_multiplier)
                      -> the relaxed least-violation QP (status RELAXED, flag ``infeasible_relaxed``)
                      -> the brake clip(-k_brake q̇) (mode FALLBACK, flag ``fallback_brake``);
 
   an INFEASIBLE answer is a property of the rows, not a solver fault: it skips the remaining QP
   solvers (the analytic solution is still tried, then the relaxed QP);
 
-      SOCP (5.3.29): clarabel (with the repulsive rows, then without them)
-                     -> the analytic solution (5.3.30), clipped to the bounds
-                     -> the corrective QP chain above; analytic (5.3.30) never fails (A_p = 0
-                        gives U = 0, status DEGENERATE).
+      SOCP (5.3.29), only for the rate ẏ*_p of 4.: clarabel (with the repulsive rows, then
+                     without them) -> the analytic solution (5.3.30), clipped to the bounds
+                     (never fails: A_p = 0 gives U = 0); the input is always the QP chain's.
 """
 from __future__ import annotations
 
@@ -125,13 +163,13 @@ class InvarianceSettings:
     use_preparatory: bool = True
     socp_radius: float = 10.0
     socp_solver: str = "analytic"  # analytic | clarabel
-    socp_keep_repulsive: bool = False
-    # y_p above this: dangerous state (SOCP); 0 < y_p ≤ tol: an ordinary invariance row (the one-step
-    # overshoot of the sampled loop)
+    socp_keep_repulsive: bool = True  # the SOCP keeps the enforced repulsive rows (False: (5.3.29) as printed)
+    # recovery label hysteresis: a considered preparatory row enters recovery (mode DANGEROUS_INITIAL)
+    # when y_p > tol and leaves it when y_p ≤ 0 (the input law itself is continuous, module docstring)
     prep_violation_tol: float = 0.05
     zero_row_tol: float = 1e-9
     brake_gain: float = 10.0
-    restoring_gain: float = 0.0  # α ≥ 0: active rows get ẏ ≤ -α max(y, 0) (0: (5.2.15) as printed)
+    dt: float | None = 1e-3  # the control period [s] of the sampled rule; None: (5.2.13)/(5.2.15) as printed
     contact_singular_tol: float = 1e-6  # object at a point: ‖g‖ below this · Σ‖J_v‖ is a singular direction (brake)
     input: str = "acceleration"
 
@@ -202,6 +240,10 @@ class InvarianceController:
         self.lb = np.broadcast_to(np.asarray(lo, float), (n,)).copy()
         self.ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy()
         self._lb_tol, self._ub_tol = self.lb - 1e-12, self.ub + 1e-12
+        self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
+        self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
+        if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
+            raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
         self._masks = None
         self._pairs = None  # (rows, point index per row, object index per row), cached
         solver = self.s.solver
@@ -224,6 +266,9 @@ class InvarianceController:
         if self.s.socp_solver not in ("analytic", "clarabel"):
             raise SolverError(f"socp_solver must be 'analytic' or 'clarabel', got {self.s.socp_solver!r}")
         self._socp_cl: ClarabelSocp | None = None  # built on first use (kept while socp_radius is unchanged)
+        self._socp_box: ClarabelSocp | None = None  # the same with the ball around the bounds' box
+        box = np.maximum(np.abs(self.lb), np.abs(self.ub))
+        self._box_radius = float(np.linalg.norm(box)) if np.isfinite(box).all() else None
         self.command = Command.TORQUE if self.s.input == "torque" else Command.ACCELERATION
         self._dq_last = np.zeros(n)  # the last finite q̇ (the brake of a sensor fault)
         cset = getattr(evaluator, "cset", None)
@@ -248,7 +293,12 @@ class InvarianceController:
             if qp is None:  # analytic (5.2.16)
                 r = analytic_correction(u_nom, A, b)
                 if r.ok and self._in_bounds(r.u):
-                    return r
+                    # (5.2.16) is the QP's solution only if every multiplier is ≥ 0: U = U_nom - Aᵀμ
+                    mu = -np.linalg.lstsq(A.T, r.u - u_nom, rcond=None)[0]
+                    if bool(np.all(mu >= -1e-9 * (1.0 + np.abs(mu).max(initial=0.0)))):
+                        return r
+                    flags.append("analytic_negative_multiplier")
+                    continue
                 flags.append("analytic_" + ((r.detail or r.status.value) if not r.ok else "violates_bounds"))
                 continue
             if infeasible:
@@ -428,36 +478,64 @@ class InvarianceController:
                 return self._emergency(vals, hit, q, dq, flags)
         if not self.s.use_preparatory and has_prep:
             use = not_prep if use is None else use & not_prep
-        active = inside & (ydot >= 0)
+        dt = self.s.dt
+        if dt:  # the sampled activation: the nominal input would leave the set within one step
+            active = y + dt * ydot >= 0
+        else:  # (5.2.13) as printed
+            active = inside & (ydot >= 0)
         if use is not None:
             active &= use
-        # --- preparatory rows: considered while their repulsive row is active (section 5.3.3)
+        # --- the right-hand sides: ẏ_i ≤ c_i (module docstring, the sampled-data rule)
+        c = self._rates(y, A, b, use)
+        # --- preparatory rows: considered while their repulsive row is enforced (section 5.3.3)
+        prow = -1
+        rec = self._recovering
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
             considered = prep & (p_none | active[p_idx] & p_has)
-            active &= not_prep | considered
-            # --- dangerous initial state (5.3.29)
-            viol = considered & (y > self.s.prep_violation_tol)
+            # the rows some admissible input could push out within one step
+            near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
+            # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
+            rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
+            rec |= considered & (y > self.s.prep_violation_tol)  # ... and starts at y_p > tol
+            considered |= rec
+            active = (active & not_prep) | considered
+            # --- dangerous initial state (5.3.29): y_p > 0 is restored as fast as the enforced
+            # repulsive rows and the bounds allow, c_p = max(-y_p/dt, ẏ*_p)
+            viol = considered & (y > 0)
             if viol.any():
-                i = int(np.flatnonzero(viol)[np.argmax(y[viol])])
-                if vals.prep_repeated[i:i + 1].any():
-                    flags.append("lambda1_repeated")
-                r = self._socp(A[i], A, b, active & is_cart, flags)
-                if r.status == SolveStatus.DEGENERATE:
-                    flags.append(f"degenerate_{r.detail}")
-                if r.u is not None and np.isfinite(r.u).all():
-                    return (r.u, Mode.DANGEROUS_INITIAL, r.solver, (r.status, r.detail), np.flatnonzero(active), i,
-                            r.solve_time)
-                flags.append(f"socp_{r.label}")
+                if dt:  # every repulsive row some admissible input could push out within one step
+                    active |= is_cart & near & (True if use is None else use)
+                    # a repulsive row no admissible input holds (rate capped by the bounds: it has
+                    # lost its authority, e.g. A_r ≈ 0 along a singular direction) is left to the
+                    # preparatory rows (section 5.3.3): kept neither in the SOCP nor in the QP
+                    lost = active & is_cart & (c > -y / dt)
+                    if lost.any():
+                        flags.append("repulsive_rows_lost")
+                        active &= ~lost
+                rep = active & is_cart
+                for i in np.flatnonzero(viol):
+                    if vals.prep_repeated[i]:
+                        flags.append("lambda1_repeated")
+                    best = self._socp_rate(A[i], b[i], A[rep], b[rep] + c[rep], flags)
+                    if best > 0:
+                        flags.append("prep_rise_unavoidable")  # no admissible input lowers h_p now
+                    best += 0.5 * abs(best)  # half the best rate: the QP keeps an interior point
+                    c[i] = max(c[i], best) if dt else best  # dt None: -y_p/dt = -inf
+            if rec.any():
+                prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
+        else:
+            rec[:] = False
         idx = np.flatnonzero(active)
+        mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:
             u = self._clip(u_nom)
             if (u != u_nom).any():
                 flags.append("nominal_clipped")
             return u, Mode.NOMINAL, "none", SolveStatus.SOLVED, idx, -1, 0.0
-        AI, bI = A[idx], b[idx]
-        if self.s.restoring_gain > 0:  # ẏ = A U - b ≤ -α y  ⇔  A U ≤ b - α y
-            bI = bI - self.s.restoring_gain * np.maximum(y[idx], 0.0)
+        if dt and bool(np.any(c[idx] > 0)) and bool(np.any((c[idx] > 0) & (y[idx] >= 0))):
+            flags.append("rate_capped_by_bounds")  # no admissible input holds a row that is out: it rises
+        AI, bI = A[idx], b[idx] + c[idx]  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
         nz = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))  # ‖A_i‖ (as np.linalg.norm)
         if nz.all():
             k = nz.size
@@ -466,12 +544,86 @@ class InvarianceController:
             k = int(nz.sum())
             if k == 0:
                 u = self._clip(u_nom)
-                return u, Mode.CORRECTIVE, "none", SolveStatus.UNCONTROLLABLE, idx, -1, 0.0
+                return u, mode_on, "none", SolveStatus.UNCONTROLLABLE, idx, prow, 0.0
             AI, bI = AI[nz], bI[nz]
         if k > self.n:
             flags.append("more_active_than_dof")
         r = self._correct(u_nom, AI, bI, flags)
-        return r.u, Mode.CORRECTIVE, r.solver, (r.status, r.detail), idx, -1, r.solve_time
+        if dt and r.u is not None and np.isfinite(r.u).all():
+            # the rows left out because U_nom kept them: does the corrected input push one out?
+            out = ~active & (y + dt * (A @ r.u - b) > 0)
+            if use is not None:
+                out &= use
+            if has_prep and self.s.use_preparatory:
+                out &= ~is_prep | considered
+            elif has_prep:
+                out &= not_prep
+            if out.any():
+                flags.append("rows_added")
+                active |= out
+                idx = np.flatnonzero(active)
+                AI, bI = A[idx], b[idx] + c[idx]
+                keep = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))
+                r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
+                if r2.u is not None and np.isfinite(r2.u).all():
+                    r = r2
+        return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
+
+    def _max_rates(self, A, b) -> np.ndarray:
+        """ẏ_max,i = max over lb ≤ U ≤ ub of A_i U - b_i (inf without bounds)."""
+        with np.errstate(invalid="ignore", over="ignore"):
+            hi = np.where(A > 0, A * self.ub, np.where(A < 0, A * self.lb, 0.0)).sum(axis=1) - b
+        return np.where(np.isnan(hi), np.inf, hi)
+
+    def _rates(self, y, A, b, use) -> np.ndarray:
+        """c of ẏ_i ≤ c_i: max(-y_i/dt, ẏ_min,i), ẏ_min,i = min over lb ≤ U ≤ ub of A_i U - b_i
+        (0 instead of -y/dt when dt is None)."""
+        dt = self.s.dt
+        c = -y / dt if dt else np.zeros_like(y)
+        if self._bounded:
+            with np.errstate(invalid="ignore", over="ignore"):
+                lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
+            lo = np.where(np.isfinite(lo), lo, -np.inf)
+            c = np.maximum(c, lo)
+        if use is not None:
+            c = np.where(use, c, 0.0)
+        return c
+
+    def _socp_rate(self, a, bp, G, h, flags) -> float:
+        """ẏ*_p = min A_p U - b_p over ‖U‖ ≤ r, lb ≤ U ≤ ub and G U ≤ h (the enforced repulsive
+        rows; (5.3.29) with them kept): Clarabel; without the rows if they and the ball exclude
+        each other; analytic (5.3.30) clipped to the bounds as the last resort (then an upper
+        estimate: the QP is relaxed if it is not reachable)."""
+        s = self.s
+        keep = s.socp_keep_repulsive and G is not None and len(G)
+        if s.socp_solver == "clarabel" or keep:
+            if self._socp_cl is None or self._socp_cl.r != float(s.socp_radius):
+                self._socp_cl = ClarabelSocp(self.n, s.socp_radius, self.lb, self.ub)
+            r = self._socp_cl.solve(a, G if keep else None, h if keep else None)
+            if self._socp_usable(r, G if keep else None, h if keep else None):
+                return float(a @ r.u - bp)
+            flags.append(f"{r.solver}_{r.label}")
+            if keep and self._box_radius is not None:
+                # the rows need more than the ball ‖U‖ ≤ r gives: the ball around the box instead
+                # (each row alone is feasible within the bounds by the choice of c_j)
+                if self._socp_box is None:
+                    self._socp_box = ClarabelSocp(self.n, self._box_radius, self.lb, self.ub)
+                rb = self._socp_box.solve(a, G, h)
+                if rb.u is not None and (rb.ok or rb.status == SolveStatus.INACCURATE) and bool(
+                        np.all(G @ rb.u - h <= 1e-6)):
+                    flags.append("socp_ball_widened")
+                    # never asked faster than (5.3.29) itself, -r‖A_p‖ - b_p: the ball r bounds the effort
+                    return max(float(a @ rb.u - bp), -float(s.socp_radius) * float(np.linalg.norm(a)) - bp)
+                flags.append(f"{rb.solver}_box_{rb.label}")
+            if keep:
+                flags.append("socp_repulsive_rows_dropped")
+                r = self._socp_cl.solve(a)
+                if self._socp_usable(r):
+                    return float(a @ r.u - bp)
+                flags.append(f"{r.solver}_{r.label}")
+        r = socp_analytic(a, s.socp_radius)
+        u = self._clip(r.u) if r.u is not None else np.zeros(self.n)
+        return float(a @ u - bp)
 
     def _socp_usable(self, r: QPResult, G=None, h=None) -> bool:
         """SOLVED, or Clarabel's INACCURATE whose solution verifies (‖U‖ ≤ r, bounds, G U ≤ h to 1e-6)."""
@@ -485,28 +637,3 @@ class InvarianceController:
         if ok and G is not None and len(G):
             ok = bool(np.all(G @ u - h <= tol))
         return ok
-
-    def _socp(self, a, A, b, rep_active, flags) -> QPResult:
-        """(5.3.29): clarabel (with the kept repulsive rows, then without) -> analytic (5.3.30), clipped."""
-        s = self.s
-        if s.socp_solver == "clarabel":
-            G = A[rep_active] if s.socp_keep_repulsive else None
-            h = b[rep_active] if s.socp_keep_repulsive else None
-            if self._socp_cl is None or self._socp_cl.r != float(s.socp_radius):
-                self._socp_cl = ClarabelSocp(self.n, s.socp_radius, self.lb, self.ub)
-            r = self._socp_cl.solve(a, G, h)
-            if not self._socp_usable(r, G, h) and G is not None and len(G):
-                flags.append(f"{r.solver}_{r.label}")
-                flags.append("socp_repulsive_rows_dropped")
-                r = self._socp_cl.solve(a)
-            if self._socp_usable(r):
-                return r
-            flags.append(f"{r.solver}_{r.label}")
-        r = socp_analytic(a, s.socp_radius)
-        bounded = np.isfinite(self.lb).any() or np.isfinite(self.ub).any()
-        if bounded and r.u is not None:
-            u = self._clip(r.u)
-            if np.any(u != r.u):
-                flags.append("socp_clipped_to_bounds")
-            r.u = u
-        return r
