@@ -1,0 +1,228 @@
+"""One control step of every controller side by side (Indy7), next to the shipped baselines and
+Pinocchio's floor for the same quantities, at 1/10/50/100 control points; and the compile time
+per point count.
+
+    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--compile]
+
+Controllers (each built once per point count, then timed *interleaved*: every round times a batch
+of steps of each in turn, the table shows the median over rounds of the per-step time, so a load
+change of the machine hits all columns alike and the ratios are measured in one run):
+
+* ``inv-analytic`` / ``inv-osqp``: the invariance controller (ch. 5) with the kinetostatic danger
+  field (5.4.31) and its preparatory constraint (5.3.23) on every point (the points of
+  bench_invariance_control.py: on the tool, 1 cm apart, one object 6 cm away approaching, so the
+  repulsive rows are active and the corrective QP runs every step);
+* ``hier-rep`` / ``hier-kin`` / ``hier-dyn``: the hierarchical controller (4.4), repulsive only,
+  + kinematic PSD, + dynamic PSD preparatory potential (the points of bench_hierarchical.py: the
+  tool and points on every link);
+* ``cbf`` / ``damper``: the distance CBF and the velocity damper (persistent OSQP) on the
+  invariance controller's points and object;
+* ``pin-J,J̇`` (the invariance controllers' floor: computeJointJacobiansTimeVariation, the frame
+  placements, each point's J and J̇ as a Pinocchio frame), ``pin-J`` (repulsive and kinematic PSD:
+  computeJointJacobians and each point's J), ``pin-J,J̇,M⁻¹`` (+ computeMinverse, the dynamic PSD).
+
+``--compile``: for each point count, a fresh process with an empty kernel cache builds each
+controller and takes its first step (generation + gcc + load), and the same with the cache warm.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import pinocchio as pin
+
+Q = np.array([0.1, -0.5, 1.2, 0.2, 0.8, 0.1])
+DQ = np.array([0.1, -0.2, 0.1, 0.3, -0.1, 0.2])
+
+
+def tool_points(P):
+    """The invariance controller's points: on the tool, 1 cm apart (bench_invariance_control.py)."""
+    from invariance.measures.control_points import ControlPoint
+
+    return [ControlPoint(frame="tool", offset=(0.0, 0.0, -0.01 * i), name=f"p{i}") for i in range(P)]
+
+
+def link_points(model, P):
+    """The hierarchical controller's points: the tool and points on every link (bench_hierarchical.py)."""
+    from invariance.measures.control_points import ControlPoint
+
+    rng = np.random.default_rng(0)
+    return [ControlPoint(frame="tool")] + [
+        ControlPoint(link=1 + i % model.nv, offset=tuple(rng.uniform(-0.1, 0.1, 3))) for i in range(P - 1)]
+
+
+def object_near_tool(robot):
+    """One object 6 cm from the tool point, approaching it at 0.5 m/s."""
+    from invariance.objects import ObjectState
+
+    p_tool = robot.tool_pose(Q)[:3, 3]
+    return ObjectState.many(p_tool[None] + np.array([[0.06, 0.02, 0.0]]), np.array([[-0.5, 0.0, 0.0]]))
+
+
+def invariance_controller(model, points, solver):
+    """The ch. 5 controller of the module docstring (danger field + preparatory on every point)."""
+    from invariance.constraints.constraint_set import ConstraintSet
+    from invariance.constraints.danger_fields import kinetostatic_danger_field
+    from invariance.constraints.preparatory import PreparatoryConstraint
+    from invariance.control.invariance_control import InvarianceController, InvarianceSettings
+
+    df = kinetostatic_danger_field(k1=0.05, k2=0.05, gamma=1.0, threshold=1.0)
+    ev = ConstraintSet(model, points, 1).add(df).add(PreparatoryConstraint(df, lam_tar=2.0, threshold=10.0)).build()
+    return InvarianceController(ev, lambda q_, dq_, t: -4.0 * dq_, InvarianceSettings(
+        solver=solver, accel_lower=-1e3, accel_upper=1e3))
+
+
+def hierarchical_controller(model, points, case):
+    """The 4.4 controller: repulsive only ("rep"), + kinematic ("kin") or dynamic ("dyn") PSD."""
+    from invariance.control.hierarchical import HierarchicalController, HierarchicalParams
+
+    pot, weight = {"rep": (None, "kinematic"), "kin": ("psd_distance", "kinematic"),
+                   "dyn": ("psd_distance", "dynamic")}[case]
+    return HierarchicalController(model, points, HierarchicalParams(potential=pot, weight=weight, v_danger=1.0,
+                                                                    v_emergency=4.0))
+
+
+def pinocchio_floor(model, points, what):
+    """A step of Pinocchio alone for the quantities a method needs (module docstring): the points as frames."""
+    from invariance.measures.control_points import ControlPointSet
+
+    cps = ControlPointSet(model, points, compiled=False)
+    m = pin.Model(model)
+    fids = []
+    for i, (jid, loc) in enumerate(zip(cps.parent_joint, cps.local_positions)):
+        fids.append(m.addFrame(pin.Frame(f"bench_cp{i}", int(jid), 0, pin.SE3(np.eye(3), loc), pin.FrameType.OP_FRAME)))
+    d = m.createData()
+    ref = pin.LOCAL_WORLD_ALIGNED
+
+    def j_only():
+        pin.computeJointJacobians(m, d, Q)
+        pin.updateFramePlacements(m, d)
+        for f in fids:
+            pin.getFrameJacobian(m, d, f, ref)
+
+    def j_jdot():
+        pin.computeJointJacobiansTimeVariation(m, d, Q, DQ)
+        pin.updateFramePlacements(m, d)
+        for f in fids:
+            pin.getFrameJacobian(m, d, f, ref)
+            pin.getFrameJacobianTimeVariation(m, d, f, ref)
+
+    def j_jdot_minv():
+        j_jdot()
+        pin.computeMinverse(m, d, Q)
+
+    return {"J": j_only, "JdJ": j_jdot, "JdJM": j_jdot_minv}[what]
+
+
+def cases(P):
+    """name -> a zero-argument step function, for P points (all built before timing)."""
+    from invariance.control.baselines.distance_cbf import DistanceCBF, DistanceCBFParams
+    from invariance.control.baselines.velocity_damper import VelocityDamper, VelocityDamperParams
+    from modules import assemble
+
+    robot = assemble("indy7")
+    model = robot.to_pinocchio()
+    tp, lp = tool_points(P), link_points(model, P)
+    ob = object_near_tool(robot)
+    obj_h = ob  # the hierarchical controller sees the same object
+    out = {}
+    for solver in ("analytic", "osqp"):
+        c = invariance_controller(model, tp, solver)
+        out[f"inv-{solver}"] = (lambda c=c: c.step(Q, DQ, ob))
+    for case in ("rep", "kin", "dyn"):
+        c = hierarchical_controller(model, lp, case)
+        out[f"hier-{case}"] = (lambda c=c: c.step(Q, DQ, obj_h, 0.0))
+    nominal = lambda q_, dq_, t: -4.0 * dq_  # noqa: E731
+    cbf = DistanceCBF(model, tp, DistanceCBFParams(), nominal=nominal)
+    out["cbf"] = lambda: cbf.step(Q, DQ, ob)
+    damper = VelocityDamper(model, tp, VelocityDamperParams(), nominal=nominal)
+    out["damper"] = lambda: damper.step(Q, DQ, ob)
+    out["pin-J"] = pinocchio_floor(model, lp, "J")
+    out["pin-J,J̇"] = pinocchio_floor(model, tp, "JdJ")
+    out["pin-J,J̇,M⁻¹"] = pinocchio_floor(model, lp, "JdJM")
+    for f in out.values():  # build / load every kernel, warm the solvers
+        for _ in range(20):
+            f()
+    return out
+
+
+def interleaved(fns: dict, rounds: int, batch: int) -> dict:
+    """Median over rounds of the per-step time [µs] of each function, the functions timed in turn."""
+    ts: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, f in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(batch):
+                f()
+            ts[k].append((time.perf_counter() - t0) / batch)
+    return {k: 1e6 * statistics.median(v) for k, v in ts.items()}
+
+
+def compile_child(P: int, which: str) -> None:
+    """(child process) build one controller at P points and take its first step; print the seconds."""
+    t0 = time.perf_counter()
+    from modules import assemble
+
+    robot = assemble("indy7")
+    model = robot.to_pinocchio()
+    t1 = time.perf_counter()
+    if which.startswith("inv"):
+        c = invariance_controller(model, tool_points(P), "osqp")
+        c.step(Q, DQ, object_near_tool(robot))
+    else:
+        c = hierarchical_controller(model, link_points(model, P), which.split("-")[1])
+        c.step(Q, DQ, object_near_tool(robot), 0.0)
+    print(json.dumps({"build_and_first_step": time.perf_counter() - t1, "with_imports": time.perf_counter() - t0}))
+
+
+def compile_times(points) -> None:
+    """Cold (empty cache) and warm build + first step per point count, each in a fresh process."""
+    print(f"\ncompile: build + first step in a fresh process [s], load: {os.getloadavg()[0]:.2f}")
+    print(f"{'points':>6} {'controller':>10} {'cold':>8} {'warm':>8}")
+    for P in points:
+        for which in ("inv-osqp", "hier-dyn"):
+            with tempfile.TemporaryDirectory() as cache:
+                env = dict(os.environ, INVARIANCE_CACHE=cache)
+                res = []
+                for _ in range(2):  # cold, then warm (the same cache)
+                    r = subprocess.run([sys.executable, __file__, "--child", str(P), which], env=env,
+                                       capture_output=True, text=True, check=True)
+                    res.append(json.loads(r.stdout.strip().splitlines()[-1])["build_and_first_step"])
+            print(f"{P:>6} {which:>10} {res[0]:>8.2f} {res[1]:>8.2f}", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--points", default="1,10,50,100")
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--batch", type=int, default=50)
+    ap.add_argument("--compile", action="store_true", help="also the compile times (fresh processes)")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        compile_child(int(args.child[0]), args.child[1])
+        return
+    points = [int(p) for p in args.points.split(",")]
+    print(f"one step [µs], medians of {args.rounds} interleaved rounds of {args.batch} steps; load "
+          f"{os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
+    head = None
+    for P in points:
+        t = interleaved(cases(P), args.rounds, args.batch)
+        if head is None:
+            head = list(t)
+            print(f"{'points':>6} " + " ".join(f"{k:>12}" for k in head) + f" {'cbf/inv-a':>10} {'cbf/inv-o':>10}")
+        print(f"{P:>6} " + " ".join(f"{t[k]:>12.1f}" for k in head)
+              + f" {t['cbf'] / t['inv-analytic']:>10.2f} {t['cbf'] / t['inv-osqp']:>10.2f}", flush=True)
+    if args.compile:
+        compile_times(points)
+
+
+if __name__ == "__main__":
+    main()
