@@ -1,4 +1,5 @@
-"""One CasADi SX function of a single control point, mapped over P points and compiled as one call.
+"""One CasADi SX function of a single control point, mapped over P points (CasADi ``map``, a loop in C)
+and compiled as one call.
 
 :class:`MappedKernel` stacks P calls of the per-point function into z -> out (inputs packed input
 by input: all points of input 0, then of input 1, ...; outputs likewise), compiles it with
@@ -19,15 +20,31 @@ _CACHE: dict = {}
 
 
 def _mapped(one: ca.Function, P: int) -> tuple[ca.Function, list[int], list[int]]:
-    """Stack P calls of ``one`` into z -> out; inputs packed input by input (all points of input 0,
-    then of input 1, ...), outputs likewise. Returns the function and the input/output sizes."""
+    """``one`` mapped over P points (CasADi ``map``: a loop in the generated C, so its size and compile
+    time do not grow with P) as z -> out; inputs packed input by input (all points of input 0, then
+    of input 1, ...), outputs likewise. Returns the function and the input/output sizes."""
     n_in = [one.nnz_in(i) for i in range(one.n_in())]
     n_out = [one.nnz_out(i) for i in range(one.n_out())]
     z = ca.MX.sym("z", P * sum(n_in))
     offs = np.concatenate([[0], np.cumsum([P * s for s in n_in])])
-    calls = [one(*[z[offs[i] + p * s:offs[i] + (p + 1) * s] for i, s in enumerate(n_in)]) for p in range(P)]
-    outs = [ca.vertcat(*[c[i] for c in calls]) for i in range(len(n_out))]
-    return ca.Function(one.name() + "_map", [z], [ca.vertcat(*outs)]), n_in, n_out
+    outs = map_points(one, P, [ca.reshape(z[int(offs[i]):int(offs[i + 1])], s, P) for i, s in enumerate(n_in)])
+    return ca.Function(one.name() + "_map", [z], [ca.vertcat(*[ca.vec(o) for o in outs])]), n_in, n_out
+
+
+def map_points(one: ca.Function, P: int, args) -> list:
+    """``one`` (its inputs and outputs taken dense, column-major) evaluated at P points in one serial
+    CasADi ``map`` (the generated C loops over the points): each argument is (numel_in, P) (column p:
+    point p) or (nnz_in, 1) (the same for every point); returns the outputs as (nnz_out, P)
+    matrices. P = 1 calls the function directly."""
+    sym = ca.SX.sym if one.is_a("SXFunction") else ca.MX.sym
+    vec_in = [sym(f"a{i}", one.numel_in(i)) for i in range(one.n_in())]
+    outs = one(*[ca.reshape(v, one.size_in(i)) for i, v in enumerate(vec_in)])
+    outs = outs if isinstance(outs, (list, tuple)) else [outs]
+    flat = ca.Function(one.name() + "_vec", vec_in, [ca.vec(ca.densify(o)) for o in outs])
+    f = flat if P == 1 else flat.map(P, "serial")
+    res = f(*args)
+    res = res if isinstance(res, (list, tuple)) else [res]
+    return [ca.reshape(r, one.numel_out(i), P) for i, r in enumerate(res)]
 
 
 class MappedKernel:

@@ -18,6 +18,10 @@ point motion of :mod:`invariance.measures.point_motion` is evaluated in C instea
 * every constraint's pair function (unchanged: :meth:`Constraint.pair_function`) on
   x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph.
 
+The point motion, the manipulability slots, the eigen-rates and each constraint's pairs are CasADi
+``map``s (:func:`invariance.codegen.mapped_kernel.map_points`: loops in the generated C), so the
+code's size and its compile time do not grow with the number of points and pairs.
+
 Per step: [q, q̇ (, M⁻¹, C)] are written into one input buffer; the *manipulability call* (only
 if there are preparatory constraints) reads its prefix and returns the A of every slot; numpy's
 eigh of those; eigenvalues and eigenvectors are written into the same buffer; the *constraint
@@ -31,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_kinematics
 from invariance.constraints.design import JointConstraint
 from invariance.constraints.preparatory import PreparatoryConstraint
@@ -50,7 +55,8 @@ def _robot_function(model) -> ca.Function:
 
 
 def _point_function(n: int) -> ca.Function:
-    """(frame 12, p_loc 3, support n, ω, v, ω̇, v̇ (3n), q̇) -> p, ṗ, J_v (3 x n), J̇_v (3 x n), J̇_v q̇, R."""
+    """(frame 12, p_loc 3, support n, ω, v, ω̇, v̇ (3n), q̇) -> p, ṗ, J_v (3 x n), J̇_v (3 x n), J̇_v q̇, R,
+    J_vᵀ, J̇_vᵀ, Rᵀ (the transposes: their column-major entries are the C order of J_v, J̇_v, R)."""
     frame, loc, sup = ca.SX.sym("frame", 12), ca.SX.sym("local", 3), ca.SX.sym("support", n)
     w, v, wd, vd = (ca.SX.sym(s, 3 * n) for s in ("w", "v", "wd", "vd"))
     dq = ca.SX.sym("dq", n)
@@ -60,7 +66,7 @@ def _point_function(n: int) -> ca.Function:
     pd = Jv @ dq
     Jdv = ca.horzcat(*[(vd[3 * c:3 * c + 3] + ca.cross(wd[3 * c:3 * c + 3], p) + ca.cross(w[3 * c:3 * c + 3], pd))
                        * sup[c] for c in range(n)])
-    outs = [p, pd, Jv, Jdv, Jdv @ dq, R]
+    outs = [p, pd, Jv, Jdv, Jdv @ dq, R, Jv.T, Jdv.T, R.T]  # the last three: column-major of the transposes = C order
     return ca.Function("point_motion", [frame, loc, sup, w, v, wd, vd, dq], [ca.densify(o) for o in outs])
 
 
@@ -167,58 +173,57 @@ class ConstraintKernel:
 
         q, dq = part("q"), part("dq")
         frames, w, v, wd, vd = robot(q, dq)
-        pm = []
-        for i in range(P):
-            jid = int(cps.parent_joint[i])
-            fr = frames[12 * jid:12 * jid + 12]
-            pm.append(point(fr, ca.DM(cps.local_positions[i]), ca.DM(cps.support[i]), w, v, wd, vd, dq))
-        manip = {"kinematic": _manip_function(n, False)}
-        if dynamic:
-            manip["dynamic"] = _manip_function(n, True)
-            extra = [part("Minv"), part("C")]
-        As, Ads = [], []
-        for p, wt in slots:
-            args = [pm[p][2], pm[p][3]] + (extra if wt == "dynamic" else [])
-            A, Ad = manip[wt](*args)
-            As.append(ca.vec(A))  # symmetric: row- and column-major agree
-            Ads.append(Ad)
+        # every point in one mapped call (a loop in C: the code does not grow with P)
+        sel = ca.reshape(frames, 12, n + 1)[:, [int(j) for j in cps.parent_joint]]  # (12, P) parent frames
+        pm = map_points(point, P, [sel, ca.DM(cps.local_positions.T), ca.DM(cps.support.T), w, v, wd, vd, dq])
+        pos, pdot, Jv_all, Jdv_all, a0_all = pm[:5]  # (3, P), (3, P), (3n, P), (3n, P), (3, P)
+        extra = [part("Minv"), part("C")] if dynamic else []
+        # manipulability slots, one mapped call per weight, columns in slot order
+        A_cols: list = [None] * S
+        Ad_cols: list = [None] * S
+        for wt in ("kinematic", "dynamic"):
+            group = [i for i, (_, w_) in enumerate(slots) if w_ == wt]
+            if not group:
+                continue
+            pts = [slots[i][0] for i in group]
+            A_w, Ad_w = map_points(_manip_function(n, wt == "dynamic"), len(group),
+                                   [Jv_all[:, pts], Jdv_all[:, pts]] + (extra if wt == "dynamic" else []))
+            for k, i in enumerate(group):
+                A_cols[i], Ad_cols[i] = A_w[:, k], Ad_w[:, k]
         # manipulability call: reads only the prefix (q, q̇, M⁻¹, C) of the shared buffer
-        fA = ca.Function("manip_slots", [z], [ca.vertcat(*As)]) if S else None
-        # eigen rates per slot
-        eig = _major_axis_function()
+        fA = ca.Function("manip_slots", [z], [ca.vec(ca.horzcat(*A_cols))]) if S else None  # A symmetric
         la, lb = seg["lam"]
         ua, ub = seg["U"]
-        rates = []
-        for s in range(S):
-            rates.append(eig(z[la + 3 * s:la + 3 * s + 3], z[ua + 9 * s:ua + 9 * s + 9], Ads[s]))
+        if S:  # eigen rates of every slot: λ1, u1, λ̇1, u̇1, repeated, each (·, S)
+            rates = map_points(_major_axis_function(), S, [ca.reshape(z[la:lb], 3, S), ca.reshape(z[ua:ub], 9, S),
+                                                           ca.horzcat(*Ad_cols)])
         slot_index = {sl: i for i, sl in enumerate(slots)}
         xo_a, vo_a, ao_a = seg["xo"][0], seg["vo"][0], seg["ao"][0]
+        XO = ca.reshape(z[xo_a:xo_a + 3 * K], 3, K)
+        VO = ca.reshape(z[vo_a:vo_a + 3 * K], 3, K)
+        AO = ca.reshape(z[ao_a:ao_a + 3 * K], 3, K)
         rows_out: list[ca.DM | ca.MX] = []
         rep_out: list[ca.DM | ca.MX] = []
         for (e, _, _, N), (op, _, npar) in zip(layout, self.param_offsets):
             c = e.constraint
             f = c.pair_function(n)
-            for k in range(N):
-                par = z[op + k * npar:op + (k + 1) * npar]
-                if isinstance(c, JointConstraint):
-                    out = f(ca.vertcat(q, dq, par))
-                    rows_out.append(out)
+            if isinstance(c, JointConstraint):
+                for k in range(N):
+                    rows_out.append(f(ca.vertcat(q, dq, z[op + k * npar:op + (k + 1) * npar])))
                     rep_out.append(ca.DM.zeros(c.n_out))
-                    continue
-                p, ob = int(e.points[k]), int(e.objects[k])
-                pos, pd, Jv, _, a0, _ = pm[p]
-                x = pos - z[xo_a + 3 * ob:xo_a + 3 * ob + 3]
-                xd = pd - z[vo_a + 3 * ob:vo_a + 3 * ob + 3]
-                a = a0 - z[ao_a + 3 * ob:ao_a + 3 * ob + 3]
-                zz = [x, xd, ca.vec(Jv), a, par]
-                if isinstance(c, PreparatoryConstraint):
-                    lam1, u1, dlam1, du1, rep = rates[slot_index[(p, c.weight)]]
-                    zz += [lam1, u1, dlam1, du1]
-                    rep_out.append(rep)
-                else:
-                    rep_out.append(ca.DM.zeros(1))
-                rows_out.append(f(ca.vertcat(*zz)))
-        motion = [ca.vertcat(*[ca.vec(pm[i][j].T) for i in range(P)]) for j in range(6)]  # C order
+                continue
+            P_e, O_e = [int(p) for p in e.points], [int(o) for o in e.objects]
+            zz = [pos[:, P_e] - XO[:, O_e], pdot[:, P_e] - VO[:, O_e], Jv_all[:, P_e], a0_all[:, P_e] - AO[:, O_e],
+                  ca.reshape(z[op:op + N * npar], npar, N)]  # the entry's parameters (N, npar) row-major
+            if isinstance(c, PreparatoryConstraint):
+                si = [slot_index[(p, c.weight)] for p in P_e]
+                lam1, u1, dlam1, du1, rep = (r[:, si] for r in rates)
+                zz += [lam1, u1, dlam1, du1]
+                rep_out.append(ca.vec(rep))
+            else:
+                rep_out.append(ca.DM.zeros(N))
+            rows_out.append(ca.vec(map_points(f, N, [ca.vertcat(*zz)])[0]))  # pair-major, as one call per pair
+        motion = [ca.vec(pm[j]) for j in (0, 1, 6, 7, 4, 8)]  # p, ṗ, J_v, J̇_v, J̇_v q̇, R in C order
         F = ca.Function("constraint_kernel", [z], [ca.densify(ca.vertcat(*rows_out, *rep_out, *motion))])
         self.function = F
         # one shared object for both calls; the manipulability call reads the same input buffer

@@ -1,5 +1,6 @@
 """Compiled step arithmetic of the hierarchical controller (section 4.4.2, :mod:`invariance.control.hierarchical`):
-V_r, ψᵀJ_v, μ, η, ω1, ω2, the projection and q̇_a of all control points in one call (the class
+V_r, ψᵀJ_v, μ, η, ω1, ω2, the projection and q̇_a of all control points in one call (one per-point
+function mapped over the points, then the sums and maxima; the class
 docstring lists the equations). The numpy path of the controller is the reference it is tested
 against.
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 import casadi as ca
 
 from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.mapped_kernel import map_points
 
 
 class StepKernel:
@@ -25,37 +27,37 @@ class StepKernel:
         self.P, self.n = P, n
         sizes = {"pos": 3 * P, "obj": 3 * P, "Jv": 3 * n * P, "u": 3 * P, "A": 9 * P, "gp": n * P,
                  "vd": P, "ve": P, "muth": P, "k": 2}
-        syms = {k: ca.SX.sym(k, s) for k, s in sizes.items()}
-        qdot_r, qdot_p = ca.SX.zeros(n), ca.SX.zeros(n)
-        V_r: list[ca.SX] = []
-        mu: list[ca.SX] = []
-        etas: list[ca.SX] = []
-        zeta: list[ca.SX] = []
-        for p in range(P):
-            x_rel = syms["pos"][3 * p:3 * p + 3] - syms["obj"][3 * p:3 * p + 3]
-            dist = ca.fmax(ca.sqrt(ca.dot(x_rel, x_rel)), 1e-12)
-            psi = -x_rel / dist**3
-            Jv = ca.reshape(syms["Jv"][3 * n * p:3 * n * (p + 1)], n, 3).T
-            qdot_r += (psi.T @ Jv).T
-            u = syms["u"][3 * p:3 * p + 3]
-            A = ca.reshape(syms["A"][9 * p:9 * p + 9], 3, 3).T
-            V_r.append(1.0 / dist)
-            mu.append(ca.sqrt(ca.fmax(ca.dot(u, A @ u), 0.0)))
-            qdot_p += syms["gp"][n * p:n * (p + 1)]
-            etas.append((V_r[-1] - syms["vd"][p]) / (syms["ve"][p] - syms["vd"][p]))
-            zeta.append(1.0 - mu[-1] / syms["muth"][p])
-        k_r, k_p = syms["k"][0], syms["k"][1]
-        qdot_r, qdot_p = -k_r * qdot_r, -k_p * qdot_p
-        eta = ca.mmax(ca.vertcat(*etas))
+        # one point's terms, mapped over the points (a loop in C: the code does not grow with P)
+        x, o_, Jv_, u_, A_, gp_ = (ca.SX.sym(k, s) for k, s in
+                                   (("pos", 3), ("obj", 3), ("Jv", 3 * n), ("u", 3), ("A", 9), ("gp", n)))
+        vd, ve, muth = ca.SX.sym("vd"), ca.SX.sym("ve"), ca.SX.sym("muth")
+        x_rel = x - o_
+        dist = ca.fmax(ca.sqrt(ca.dot(x_rel, x_rel)), 1e-12)
+        psi = -x_rel / dist**3
+        Jv = ca.reshape(Jv_, n, 3).T
+        A = ca.reshape(A_, 3, 3).T
+        V_r1 = 1.0 / dist
+        mu1 = ca.sqrt(ca.fmax(ca.dot(u_, A @ u_), 0.0))
+        one = ca.Function("hier_point", [x, o_, Jv_, u_, A_, gp_, vd, ve, muth],
+                          [V_r1, mu1, (psi.T @ Jv).T, gp_, (V_r1 - vd) / (ve - vd), 1.0 - mu1 / muth])
+        z = ca.MX.sym("z", sum(sizes.values()))
+        seg, o = {}, 0
+        for k, s in sizes.items():
+            seg[k] = z[o:o + s]
+            o += s
+        per = map_points(one, P, [ca.reshape(seg[k], s // P, P) for k, s in sizes.items() if k != "k"])
+        V_r, mu, dVr, gp, etas, zeta = per
+        k_r, k_p = seg["k"][0], seg["k"][1]
+        qdot_r, qdot_p = -k_r * ca.sum2(dVr), -k_p * ca.sum2(gp)
+        eta = ca.mmax(etas)
         omega1 = ca.fmin(ca.fmax(eta, 0.0), 1.0)
-        omega2 = ca.fmin(ca.fmax(ca.mmax(ca.vertcat(*zeta)), 0.0), 1.0) if preparatory else ca.SX(0.0)
+        omega2 = ca.fmin(ca.fmax(ca.mmax(zeta), 0.0), 1.0) if preparatory else ca.MX(0.0)
         rr = ca.dot(qdot_r, qdot_r)
         projected = ca.logic_and(ca.dot(qdot_p, qdot_r) < 0.0, rr > 0.0)
         qdot_pp = ca.if_else(projected, qdot_p - qdot_r * ca.dot(qdot_r, qdot_p) / ca.if_else(projected, rr, 1.0),
                              qdot_p)
         qdot_a = (1.0 - omega2) * qdot_r + omega2 * qdot_pp
-        z = ca.vertcat(*syms.values())
-        out = ca.vertcat(ca.vertcat(*V_r), ca.vertcat(*mu), qdot_a, eta, omega1, omega2, projected)
+        out = ca.vertcat(ca.vec(V_r), ca.vec(mu), qdot_a, eta, omega1, omega2, projected)
         self.compiled = CompiledFunction(ca.Function("hier_step", [z], [ca.densify(out)]))
         self.ok = self.compiled.mode == "compiled"
         buf, o, self._in = self.compiled.input_buffer, 0, {}

@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import _c_flat, _skew, check_symbolic_fk, symbolic_kinematics
 
 log = logging.getLogger(__name__)
@@ -44,7 +45,8 @@ class ManipulabilityKernel:
     A robot part (forward kinematics, world screws, W, ∂M) and a point part (position, J, ∂J,
     ΦJ, ∂(ΦJ), A, ∂A of one point) are separate CasADi functions called from one MX graph, and
     each point's parent joint (one-hot), offset and support mask are inputs written once at
-    construction: the generated C code depends on the robot, W, Φ and the number of points only,
+    construction; the point part is mapped over the points (CasADi ``map``, a loop in C): the
+    generated C code depends on the robot, W, Φ and the number of points (one loop bound) only,
     so its size and compile time do not grow with P and point sets of the same size share it.
 
     ``evaluate(q, Minv=None)`` returns a dict of arrays (fresh copies, safe to keep):
@@ -64,15 +66,13 @@ class ManipulabilityKernel:
         z = ca.MX.sym("z", nr + P * npp)
         r = robot(z[:nr])
         frames, w, v = ca.reshape(r[0], 12, n + 1), r[1], r[2]
-        per_point = []
-        for p in range(P):
-            o = nr + p * npp
-            frame = ca.mtimes(frames, z[o:o + n + 1])  # exact selection: one-hot weights
-            args = [frame, z[o + n + 1:o + n + 4], z[o + n + 4:o + npp], w, v]
-            per_point.append(point(*args, r[3], r[4]) if dynamic else point(*args))
+        pp = ca.reshape(z[nr:], npp, P)  # column p: point p's one-hot parent joint, offset, support
+        sel = ca.mtimes(frames, pp[:n + 1, :])  # (12, P) parent frames, exact selection: one-hot weights
+        args = [sel, pp[n + 1:n + 4, :], pp[n + 4:, :], w, v]
+        per_point = map_points(point, P, args + [r[3], r[4]] if dynamic else args)  # a loop over the points in C
         names = ["positions", "jacobians", "djacobians", "Js", "dJs", "A", "dA"]
         shapes = [(P, 3), (P, 6, n), (P, n, 6, n), (P, m, n), (P, n, m, n), (P, m, m), (P, n, m, m)]
-        flat = [ca.vertcat(*[pp[i] for pp in per_point]) for i in range(len(names))]
+        flat = [ca.vec(o) for o in per_point]
         if dynamic:
             W = ca.reshape(r[3], n, n)  # symmetric: row- and column-major agree
             dM = [ca.reshape(r[4][k * n * n:(k + 1) * n * n], n, n) for k in range(n)]
@@ -245,9 +245,9 @@ class EigenKernel:
                                                             ca.densify(_c_flat([deg]))])
         nl, nu, na = P * m, P * m * m, P * n * m * m
         z = ca.MX.sym("z", nl + nu + na)
-        outs = [one(z[p * m:(p + 1) * m], z[nl + p * m * m:nl + (p + 1) * m * m],
-                    z[nl + nu + p * n * m * m:nl + nu + (p + 1) * n * m * m]) for p in range(P)]
-        flat = [ca.vertcat(*[o[i] for o in outs]) for i in range(3)]
+        outs = map_points(one, P, [ca.reshape(z[:nl], m, P), ca.reshape(z[nl:nl + nu], m * m, P),
+                                   ca.reshape(z[nl + nu:], n * m * m, P)])
+        flat = [ca.vec(o) for o in outs]
         self.function = ca.Function("eig_kernel", [z], [ca.vertcat(*flat)])
         self.compiled = CompiledFunction(self.function, compile=compile)
         self._buf = self.compiled.input_buffer
