@@ -9,6 +9,7 @@
     invariance sweep SWEEP [--out DIR] [--workers N | --scheduler tcp://HOST:8786] [--resume]
                      [--only K[,K..]] [--export K FILE.yaml] [--compare BASELINE] [--no-plots] [--quiet]
     invariance list robots|modules|experiments|sweeps
+    invariance compile ROBOT [--points N[,N..]] [--quiet]
 
 Progress (``run``, ``regress``, ``sweep``) goes to stderr: tqdm bars on a terminal, a few lines otherwise
 (:mod:`sim.progress`); ``--quiet`` turns it off. Results go to stdout.
@@ -283,6 +284,36 @@ def _nonnegative_int(text: str) -> int:
 LISTABLE = ("robots", "modules", "experiments", "sweeps")
 
 
+def cmd_compile(args) -> int:
+    """``invariance compile ROBOT``: build the kernels of ROBOT's experiments (and of the default controllers
+    at --points) into the kernel cache ahead of time (:mod:`sim.precompile`); one line per controller."""
+    import time
+
+    from invariance.cache import cache_dir
+
+    from .precompile import CompiledEntry, compile_robot
+
+    def show(e: CompiledEntry) -> None:
+        if not args.quiet:
+            print(f"{e.source:<32} {e.controller:<48} {e.seconds:6.2f} s", flush=True)
+
+    t0 = time.perf_counter()
+    done = compile_robot(args.robot, args.points, show)
+    print(f"{len(done)} controllers of {args.robot} compiled into {cache_dir()} in {time.perf_counter() - t0:.1f} s"
+          + ("" if done else " (no experiment uses this robot: try --points 1)"))
+    return 0
+
+
+def _point_counts(text: str) -> list[int]:
+    try:
+        counts = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected point counts like 1,10,50, got {text!r}") from None
+    if not counts or min(counts) < 1:
+        raise argparse.ArgumentTypeError(f"point counts must be integers >= 1, got {text!r}")
+    return counts
+
+
 def cmd_list(args) -> int:
     """``invariance list robots|modules|experiments|sweeps``: names (shipped and from --configs), one per line,
     each with the file it comes from."""
@@ -383,6 +414,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help="list the robots, modules, experiments or sweeps (shipped and --configs)")
     p.add_argument("what", choices=LISTABLE)
     p.set_defaults(func=cmd_list)
+    p = sub.add_parser("compile", parents=[common],
+                       help="build a robot's compiled kernels ahead of time (every experiment on it)")
+    p.add_argument("robot", help="a robot name (invariance list robots)")
+    p.add_argument("--points", type=_point_counts, default=None, metavar="N[,N..]",
+                   help="also the default controllers on N points of the last link")
+    p.add_argument("--quiet", action="store_true", help="only the summary line")
+    p.set_defaults(func=cmd_compile)
     return parser
 
 
