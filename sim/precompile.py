@@ -40,7 +40,7 @@ def _experiments_on(robot: str) -> list:
             exp = Experiment.load(name)
         except Exception:  # noqa: BLE001 - a broken user file is `invariance run`'s to report, not ours
             continue
-        if exp.kind == "safety" and exp.spec.robot == robot:
+        if exp.kind == "safety" and getattr(exp.spec, "robot", None) == robot:
             out.append(exp)
     return out
 

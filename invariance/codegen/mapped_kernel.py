@@ -11,6 +11,8 @@ shared per shape in this process (their buffers too: not for concurrent threads)
 """
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
@@ -37,13 +39,11 @@ def map_points(one: ca.Function, P: int, args) -> list:
     point p) or (nnz_in, 1) (the same for every point); returns the outputs as (nnz_out, P)
     matrices. P = 1 calls the function directly."""
     sym = ca.SX.sym if one.is_a("SXFunction") else ca.MX.sym
-    vec_in = [sym(f"a{i}", one.numel_in(i)) for i in range(one.n_in())]
-    outs = one(*[ca.reshape(v, one.size_in(i)) for i, v in enumerate(vec_in)])
-    outs = outs if isinstance(outs, (list, tuple)) else [outs]
-    flat = ca.Function(one.name() + "_vec", vec_in, [ca.vec(ca.densify(o)) for o in outs])
+    vec_in: list[Any] = [sym(f"a{i}", one.numel_in(i)) for i in range(one.n_in())]
+    called: Any = one.call([ca.reshape(v, one.size_in(i)) for i, v in enumerate(vec_in)])
+    flat = ca.Function(one.name() + "_vec", vec_in, [ca.vec(ca.densify(o)) for o in called])
     f = flat if P == 1 else flat.map(P, "serial")
-    res = f(*args)
-    res = res if isinstance(res, (list, tuple)) else [res]
+    res: Any = f.call(list(args))
     return [ca.reshape(r, one.numel_out(i), P) for i, r in enumerate(res)]
 
 

@@ -241,6 +241,8 @@ class InvarianceController:
         self.ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy()
         self._lb_tol, self._ub_tol = self.lb - 1e-12, self.ub + 1e-12
         self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
+        self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
+        self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
         self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
         if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
             raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
@@ -396,8 +398,13 @@ class InvarianceController:
         tol2 = CONTACT_DISTANCE * CONTACT_DISTANCE
         if len(objects) == 1:  # the common case first: is any point at the object at all? (floats: cheapest)
             ox, oy, oz = objects[0].position.tolist()
-            if min((px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2 for px, py, pz in pos.tolist()) > tol2:
-                return none
+            if len(pos) <= 4:
+                if min((px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2 for px, py, pz in pos.tolist()) > tol2:
+                    return none
+            else:  # the same sums, in numpy (no loop over the points)
+                x, y_, z = pos[:, 0] - ox, pos[:, 1] - oy, pos[:, 2] - oz
+                if float((x * x + y_ * y_ + z * z).min()) > tol2:
+                    return none
         pts, objs = self._row_pairs(vals.rows)
         idx = np.flatnonzero(rows_mask)
         o = objs[idx]
@@ -569,8 +576,24 @@ class InvarianceController:
                     r = r2
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
 
+    def _box_products(self, A, use):
+        """(A lb, A ub) elementwise when the bounds are finite and every row is (``use`` None), else None:
+        then min(A_ij lb_j, A_ij ub_j) is the where-chain of :meth:`_rates` (up to the sign of a zero);
+        kept for :meth:`_max_rates` of the same A."""
+        if not self._finite_box or use is not None:
+            self._prod = None
+            return None
+        with np.errstate(over="ignore"):
+            self._prod = (A, A * self.lb, A * self.ub)
+        return self._prod
+
     def _max_rates(self, A, b) -> np.ndarray:
         """ẏ_max,i = max over lb ≤ U ≤ ub of A_i U - b_i (inf without bounds)."""
+        prod = self._prod
+        if prod is not None and prod[0] is A:  # finite bounds, finite rows: the products of _rates
+            with np.errstate(invalid="ignore", over="ignore"):
+                hi = np.maximum(prod[1], prod[2]).sum(axis=1) - b
+            return np.where(np.isnan(hi), np.inf, hi)
         with np.errstate(invalid="ignore", over="ignore"):
             hi = np.where(A > 0, A * self.ub, np.where(A < 0, A * self.lb, 0.0)).sum(axis=1) - b
         return np.where(np.isnan(hi), np.inf, hi)
@@ -581,8 +604,12 @@ class InvarianceController:
         dt = self.s.dt
         c = -y / dt if dt else np.zeros_like(y)
         if self._bounded:
+            prod = self._box_products(A, use)
             with np.errstate(invalid="ignore", over="ignore"):
-                lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
+                if prod is not None:
+                    lo = np.minimum(prod[1], prod[2]).sum(axis=1) - b
+                else:
+                    lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
             lo = np.where(np.isfinite(lo), lo, -np.inf)
             c = np.maximum(c, lo)
         if use is not None:
