@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Sequence
 
 import casadi as ca
 import numpy as np
@@ -38,6 +38,7 @@ from invariance.errors import (
 )
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.eigen_rates import inverse_mass_rate, major_axis_rates
+from invariance.measures.linalg import eigh_into
 from invariance.measures.point_motion import PointMotion, PointMotionState
 from invariance.objects import ObjectState, stack
 
@@ -188,25 +189,6 @@ def _replace(p, names, values):
             raise UnknownParameterError(k, names)
         p[names.index(k)] = float(v)
     return p
-
-
-_EIGH: Callable[..., Any] | None
-try:  # numpy's eigh gufunc without the Python wrapper (~4 µs less per call); same LAPACK routine
-    from numpy.linalg import _umath_linalg as _ul
-
-    _EIGH = _ul.eigh_lo
-except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
-    _EIGH = None
-
-
-def _eigh_into(A, lam, U) -> None:
-    """lam, U = numpy.linalg.eigh(A) (ascending, lower triangle), written into the given arrays.
-    Non-finite input or a failed decomposition goes through numpy.linalg.eigh (its errors)."""
-    if _EIGH is not None and np.isfinite(A).all():
-        _EIGH(A, signature="d->dd", out=(lam, U))
-        if np.isfinite(lam).all():
-            return
-    lam[...], U[...] = np.linalg.eigh(A)
 
 
 class _LazyMotion:
@@ -360,7 +342,7 @@ class ConstraintEvaluator:
             k.C[...] = pin.computeCoriolisMatrix(model, data, q, np.asarray(dq, float))
         k.xo[...], k.vo[...], k.ao[...] = object_arrays(objects, k.K)
         if k.S:
-            _eigh_into(k.manipulability(), k.lam, k.U)
+            eigh_into(k.manipulability(), k.lam, k.U)
         out = k.compiled.call_buffer().copy()
         mn = self._mn
         R = out[:mn].reshape(m, n + 2)

@@ -540,7 +540,8 @@ class InvarianceController:
             if (u != u_nom).any():
                 flags.append("nominal_clipped")
             return u, Mode.NOMINAL, "none", SolveStatus.SOLVED, idx, -1, 0.0
-        if dt and bool(np.any(c[idx] > 0)) and bool(np.any((c[idx] > 0) & (y[idx] >= 0))):
+        rising = c[idx] > 0
+        if dt and rising.any() and (rising & (y[idx] >= 0)).any():
             flags.append("rate_capped_by_bounds")  # no admissible input holds a row that is out: it rises
         AI, bI = A[idx], b[idx] + c[idx]  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
         nz = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))  # ‖A_i‖ (as np.linalg.norm)
@@ -583,16 +584,14 @@ class InvarianceController:
         if not self._finite_box or use is not None:
             self._prod = None
             return None
-        with np.errstate(over="ignore"):
-            self._prod = (A, A * self.lb, A * self.ub)
+        self._prod = (A, A * self.lb, A * self.ub)  # finite · finite: no invalid value (no errstate, ~2 µs)
         return self._prod
 
     def _max_rates(self, A, b) -> np.ndarray:
         """ẏ_max,i = max over lb ≤ U ≤ ub of A_i U - b_i (inf without bounds)."""
         prod = self._prod
         if prod is not None and prod[0] is A:  # finite bounds, finite rows: the products of _rates
-            with np.errstate(invalid="ignore", over="ignore"):
-                hi = np.maximum(prod[1], prod[2]).sum(axis=1) - b
+            hi = np.maximum(prod[1], prod[2]).sum(axis=1) - b
             return np.where(np.isnan(hi), np.inf, hi)
         with np.errstate(invalid="ignore", over="ignore"):
             hi = np.where(A > 0, A * self.ub, np.where(A < 0, A * self.lb, 0.0)).sum(axis=1) - b
@@ -605,10 +604,10 @@ class InvarianceController:
         c = -y / dt if dt else np.zeros_like(y)
         if self._bounded:
             prod = self._box_products(A, use)
-            with np.errstate(invalid="ignore", over="ignore"):
-                if prod is not None:
-                    lo = np.minimum(prod[1], prod[2]).sum(axis=1) - b
-                else:
+            if prod is not None:
+                lo = np.minimum(prod[1], prod[2]).sum(axis=1) - b
+            else:
+                with np.errstate(invalid="ignore", over="ignore"):
                     lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
             lo = np.where(np.isfinite(lo), lo, -np.inf)
             c = np.maximum(c, lo)

@@ -66,7 +66,7 @@ class QPResult:
     @property
     def ok(self) -> bool:
         """True when the status is SOLVED and U is finite."""
-        return self.status == SolveStatus.SOLVED and self.u is not None and bool(np.all(np.isfinite(self.u)))
+        return self.status == SolveStatus.SOLVED and self.u is not None and bool(np.isfinite(self.u).all())
 
     @property
     def label(self) -> str:

@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from invariance.errors import ConfigurationError, InputShapeError
 from invariance.measures.control_points import ControlPointSet, PointKinematics
+from invariance.measures.linalg import eigh
 from invariance.measures.mass_derivatives import MassMatrixData
 from invariance.measures.result import EIG_GAP_RTOL
 
@@ -178,7 +179,7 @@ def _compiled_state(cps: ControlPointSet, kern, q: np.ndarray, weight: str, Phi:
     A, dA = o["A"], o["dA"]
     ek = cps.eigen_kernel(Phi.shape[0])
     if ek.compiled.mode == "compiled":
-        lam, U = np.linalg.eigh(A)
+        lam, U = eigh(A)  # numpy.linalg.eigh's gufunc, without its wrapper
         lam, U = lam[:, ::-1], U[:, :, ::-1]
         B, dlam, dU, deg = ek.evaluate(lam, U, dA)
     else:
