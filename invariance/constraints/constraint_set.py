@@ -340,7 +340,13 @@ class ConstraintEvaluator:
             q = np.asarray(q, float)
             k.Minv[...] = pin.computeMinverse(model, data, q)
             k.C[...] = pin.computeCoriolisMatrix(model, data, q, np.asarray(dq, float))
-        k.xo[...], k.vo[...], k.ao[...] = object_arrays(objects, k.K)
+        if objects and len(objects) >= k.K:  # written in place (object_arrays without its three arrays)
+            xo, vo, ao = k.xo, k.vo, k.ao
+            for i in range(k.K):
+                o = objects[i]
+                xo[i], vo[i], ao[i] = o.position, o.velocity, o.acceleration
+        else:
+            k.xo[...], k.vo[...], k.ao[...] = object_arrays(objects, k.K)
         if k.S:
             eigh_into(k.manipulability(), k.lam, k.U)
         out = k.compiled.call_buffer().copy()
