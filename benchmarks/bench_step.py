@@ -2,7 +2,10 @@
 Pinocchio's floor for the same quantities, at 1/10/50/100 control points; and the compile time
 per point count.
 
-    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--compile]
+    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--compile | --compile-only]
+
+The code measured is the one imported: ``PYTHONPATH=<another checkout> python benchmarks/bench_step.py``
+times that checkout with this script (the before/after table of README's Performance paragraph).
 
 Controllers (each built once per point count, then timed *interleaved*: every round times a batch
 of steps of each in turn, the table shows the median over rounds of the per-step time, so a load
@@ -204,12 +207,16 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--batch", type=int, default=50)
     ap.add_argument("--compile", action="store_true", help="also the compile times (fresh processes)")
+    ap.add_argument("--compile-only", action="store_true", help="only the compile times")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         compile_child(int(args.child[0]), args.child[1])
         return
     points = [int(p) for p in args.points.split(",")]
+    if args.compile_only:
+        compile_times(points)
+        return
     print(f"one step [µs], medians of {args.rounds} interleaved rounds of {args.batch} steps; load "
           f"{os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
     head = None
