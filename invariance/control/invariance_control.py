@@ -108,9 +108,11 @@ import logging
 import time
 from dataclasses import dataclass
 from enum import Enum
+from math import isfinite
 from typing import Any, Sequence
 
 import numpy as np
+from numpy import count_nonzero
 
 from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
 from invariance.constraints.design import ConstraintKind
@@ -247,6 +249,8 @@ class InvarianceController:
         if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
             raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
         self._masks = None
+        self._prep_alone = False  # a preparatory row without a repulsive partner (considered on its own)
+        self.use_reference = False  # True: the numpy reference of the decision (_decide_reference)
         self._pairs = None  # (rows, point index per row, object index per row), cached
         solver = self.s.solver
         self._osqp = OsqpCorrection(n, evaluator.m, self.lb, self.ub)
@@ -296,6 +300,13 @@ class InvarianceController:
                 r = analytic_correction(u_nom, A, b)
                 if r.ok and self._in_bounds(r.u):
                     # (5.2.16) is the QP's solution only if every multiplier is ≥ 0: U = U_nom - Aᵀμ
+                    if A.shape[0] == 1 and not self.use_reference:  # one row: μ = -aᵀ(U - U_nom)/aᵀa
+                        a = A[0]
+                        m1 = -float(a @ (r.u - u_nom)) / float(a @ a)
+                        if m1 >= -1e-9 * (1.0 + abs(m1)):
+                            return r
+                        flags.append("analytic_negative_multiplier")
+                        continue
                     mu = -np.linalg.lstsq(A.T, r.u - u_nom, rcond=None)[0]
                     if bool(np.all(mu >= -1e-9 * (1.0 + np.abs(mu).max(initial=0.0)))):
                         return r
@@ -342,13 +353,13 @@ class InvarianceController:
                                      detail=type(exc).__name__)
         t1 = time.perf_counter()
         u_nom = np.asarray(self.nominal(q, dq, t), float)
-        if u_nom.shape != (self.n,) or not np.isfinite(u_nom).all():
+        if u_nom.shape != (self.n,) or not (isfinite(sum(u_nom.tolist())) or np.isfinite(u_nom).all()):
             flags.append("nominal_nonfinite")
             u_nom = self._brake(dq)
         u, mode, solver, r_status, active, prow, tsol = self._decide(vals, u_nom, q, dq, objects, flags)
         if mode != Mode.EMERGENCY:
             self._last_geometry = (vals.motion, tuple(objects) if objects else ())
-        if u is None or not np.isfinite(u).all():
+        if u is None or not (isfinite(sum(u.tolist())) or np.isfinite(u).all()):
             flags.append("fallback_brake")
             u, mode = self._brake(dq), Mode.FALLBACK
         status, detail = r_status if isinstance(r_status, tuple) else (r_status, "")
@@ -376,6 +387,7 @@ class InvarianceController:
             c = (key, kind, partner, is_prep, ~is_prep, kind == CART, has_prep,
                  np.maximum(partner, 0), partner >= 0, partner < 0)
             self._masks = c
+            self._prep_alone = bool((is_prep & (partner < 0)).any())
         return c[3:]
 
     def _row_pairs(self, rows):
@@ -456,6 +468,140 @@ class InvarianceController:
                 -1, 0.0)
 
     def _decide(self, vals: ConstraintValues, u_nom, q, dq, objects, flags):
+        """Steps 2.-5. of the module docstring: (U, mode, solver, status, active rows, prep row, solve time).
+
+        The same decisions as :meth:`_decide_reference`, with less work per step: the finiteness
+        check is one Python sum (only a non-finite sum checks the rows one by one), no row active
+        and none in recovery returns the nominal input before the rates are formed, ẏ_max (the
+        rows within one step's reach) is formed only when a recovery or a violated preparatory row
+        needs it, and the re-check of the rows left out is skipped when every row is in."""
+        if self.use_reference:
+            return self._decide_reference(vals, u_nom, q, dq, objects, flags)
+        y, A, b, kind = vals.y, vals.A, vals.b, vals.kind
+        is_prep, not_prep, is_cart, has_prep, p_idx, p_has, p_none = self._row_masks(kind, vals.partner)
+        ydot = A @ u_nom - b
+        # a finite sum means every ẏ and y is finite (a finite ẏ: a finite row of A and a finite b);
+        # only otherwise (a non-finite entry or an overflow) the rows are checked one by one
+        if isfinite(sum(ydot.tolist()) + sum(y.tolist())) or (np.isfinite(ydot).all() and np.isfinite(y).all()):
+            use = None
+        else:
+            use = np.isfinite(y) & np.all(np.isfinite(A), axis=1) & np.isfinite(b)
+            if not use.all():
+                flags.append("nonfinite_rows")
+                broken = ~use & is_cart  # as _decide_reference: an object at (or inside) its point
+                if not broken.any() and (~use & is_prep).any():
+                    broken[self._contacts(vals, ~use & is_prep, objects)] = True
+                if broken.any():
+                    return self._emergency(vals, np.flatnonzero(broken), q, dq, flags)
+        inside = y >= 0
+        danger = inside & is_cart
+        if use is not None:
+            danger &= use
+        if count_nonzero(danger):  # inside a danger region: is an object at its point?
+            hit = self._contacts(vals, danger, objects)
+            if hit.size:
+                return self._emergency(vals, hit, q, dq, flags)
+        prep_on = has_prep and self.s.use_preparatory
+        if has_prep and not self.s.use_preparatory:
+            use = not_prep if use is None else use & not_prep
+        dt = self.s.dt
+        if dt:  # the sampled activation: the nominal input would leave the set within one step
+            active = y + dt * ydot >= 0
+        else:  # (5.2.13) as printed
+            active = inside & (ydot >= 0)
+        if use is not None:
+            active &= use
+        rec = self._recovering
+        rec_on = bool(count_nonzero(rec))
+        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone)):
+            # no row enforced and none considered (a preparatory row needs its repulsive row in I,
+            # or a recovery): U = U_nom (5.2.12), as the full path below gives it
+            if rec_on:
+                rec[:] = False
+            return self._nominal(u_nom, active, flags)
+        c = self._rates(y, A, b, use)
+        prow = -1
+        if prep_on:
+            prep = is_prep if use is None else use & is_prep
+            considered = prep & (p_none | active[p_idx] & p_has)
+            near = None
+            if rec_on:  # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach
+                near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
+                rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
+            rec |= considered & (y > self.s.prep_violation_tol)  # ... and starts at y_p > tol
+            considered |= rec
+            active = (active & not_prep) | considered
+            viol = considered & (y > 0)
+            if count_nonzero(viol):  # the dangerous initial state (5.3.29), as _decide_reference
+                if dt:
+                    if near is None:
+                        near = y + dt * self._max_rates(A, b) >= 0
+                    active |= is_cart & near & (True if use is None else use)
+                    lost = active & is_cart & (c > -y / dt)
+                    if lost.any():
+                        flags.append("repulsive_rows_lost")
+                        active &= ~lost
+                rep = active & is_cart
+                for i in np.flatnonzero(viol):
+                    if vals.prep_repeated[i]:
+                        flags.append("lambda1_repeated")
+                    best = self._socp_rate(A[i], b[i], A[rep], b[rep] + c[rep], flags)
+                    if best > 0:
+                        flags.append("prep_rise_unavoidable")
+                    best += 0.5 * abs(best)
+                    c[i] = max(c[i], best) if dt else best
+            if count_nonzero(rec):
+                prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
+        elif rec_on:
+            rec[:] = False
+        idx = active.nonzero()[0]
+        mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
+        if idx.size == 0:
+            return self._nominal(u_nom, active, flags)
+        if dt and count_nonzero((c[idx] > 0) & (y[idx] >= 0)):
+            flags.append("rate_capped_by_bounds")  # no admissible input holds a row that is out: it rises
+        AI, bI = A[idx], b[idx] + c[idx]  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
+        nz = np.sqrt(np.add.reduce(AI * AI, axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))
+        k = int(count_nonzero(nz))
+        if k < nz.size:
+            flags.append("zero_rows")
+            if k == 0:
+                u = self._clip(u_nom)
+                return u, mode_on, "none", SolveStatus.UNCONTROLLABLE, idx, prow, 0.0
+            AI, bI = AI[nz], bI[nz]
+        if k > self.n:
+            flags.append("more_active_than_dof")
+        r = self._correct(u_nom, AI, bI, flags)
+        if dt and idx.size < len(y) and r.u is not None and np.isfinite(r.u).all():
+            # the rows left out because U_nom kept them: does the corrected input push one out?
+            out = ~active & (y + dt * (A @ r.u - b) > 0)
+            if use is not None:
+                out &= use
+            if prep_on:
+                out &= ~is_prep | considered
+            elif has_prep:
+                out &= not_prep
+            if count_nonzero(out):
+                flags.append("rows_added")
+                active |= out
+                idx = np.flatnonzero(active)
+                AI, bI = A[idx], b[idx] + c[idx]
+                keep = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))
+                r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
+                if r2.u is not None and np.isfinite(r2.u).all():
+                    r = r2
+        return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
+
+    def _nominal(self, u_nom, active, flags):
+        """U = clip(U_nom) with no row enforced (5.2.12); flag ``nominal_clipped`` if the bounds cut it."""
+        u = self._clip(u_nom)
+        if count_nonzero(u != u_nom):
+            flags.append("nominal_clipped")
+        return u, Mode.NOMINAL, "none", SolveStatus.SOLVED, active.nonzero()[0], -1, 0.0
+
+    def _decide_reference(self, vals: ConstraintValues, u_nom, q, dq, objects, flags):
+        """The decision of :meth:`_decide` in plain numpy, one array operation per step of the module
+        docstring (the reference the tests compare the fast path with; ``use_reference = True``)."""
         y, A, b, kind = vals.y, vals.A, vals.b, vals.kind
         is_prep, not_prep, is_cart, has_prep, p_idx, p_has, p_none = self._row_masks(kind, vals.partner)
         ydot = A @ u_nom - b
@@ -601,11 +747,11 @@ class InvarianceController:
         """c of ẏ_i ≤ c_i: max(-y_i/dt, ẏ_min,i), ẏ_min,i = min over lb ≤ U ≤ ub of A_i U - b_i
         (0 instead of -y/dt when dt is None)."""
         dt = self.s.dt
-        c = -y / dt if dt else np.zeros_like(y)
+        c = y / -dt if dt else np.zeros_like(y)  # = -y/dt exactly (IEEE negation), one operation
         if self._bounded:
             prod = self._box_products(A, use)
             if prod is not None:
-                lo = np.minimum(prod[1], prod[2]).sum(axis=1) - b
+                lo = np.add.reduce(np.minimum(prod[1], prod[2]), axis=1) - b
             else:
                 with np.errstate(invalid="ignore", over="ignore"):
                     lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
