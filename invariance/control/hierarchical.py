@@ -66,7 +66,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from invariance.control.hierarchical_kernel import StepKernel
+from invariance.control.hierarchical_kernel import FusedStepKernel, StepKernel
 from invariance.control.protocol import (
     CONTACT_DISTANCE,
     Command,
@@ -78,7 +78,7 @@ from invariance.control.protocol import (
 )
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint, ControlPointSet
-from invariance.measures.manipulability import manipulability
+from invariance.measures.manipulability import compiled_eigh, manipulability
 from invariance.measures.potentials import potential as get_potential
 from invariance.measures.target_direction import _norm, repulsive_direction
 from invariance.objects import ObjectState
@@ -181,6 +181,8 @@ class HierarchicalController:
         self._mu_th = np.broadcast_to(np.asarray(params.mu_threshold, float), (P,))
         self._vel = None if params.velocity_limits is None else np.asarray(params.velocity_limits, float)
         self._kernel = None  # StepKernel, built on the first compiled step (False: unavailable)
+        self._fused = None  # FusedStepKernel (False: not applicable or unavailable)
+        self.use_reference = False  # True: the separate measure calls (the reference of the fused step)
         self._v_contact = 1.0 / CONTACT_DISTANCE  # V_r at or above this: an object at the point
         self._last_rel = None  # x_rel (P, 3) of the last step without contact
 
@@ -197,10 +199,24 @@ class HierarchicalController:
             return np.zeros(n), HierarchicalInfo(0.0, 0.0, np.nan, fault=Fault.NONFINITE_INPUT,
                                                  flags=("nonfinite_input", *bad))
         normals = None
+        obj = np.array([o.position for o in objects], dtype=float).reshape(-1, 3)
+        fused = self._fused_kernel()
+        if fused is not None and obj.size:
+            pre = compiled_eigh(self.cps, q, p.weight)
+            if pre is not None:
+                o, lam, U = pre
+                pos = o["positions"]
+                x_obj = obj[0] if len(obj) == 1 else obj[np.argmin(_norm(pos[:, None, :] - obj[None, :, :]), axis=1)]
+                jac = o["jacobians"]
+                V_r, mu, V_p, qdot_a, eta, omega1, omega2, projected = fused(
+                    lam, U, o["dA"], pos, x_obj, jac[:, 3:], o["A"])
+                if self._potential is None:
+                    V_p = np.zeros(len(mu))
+                return self._finish(q, dq, t, pos, jac, lam[:, 0], x_obj, None, V_r, mu, V_p, qdot_a, eta, omega1,
+                                    omega2, projected)
         if self.body is None:
             state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms
             pos = state.kin.positions  # (P, 3)
-        obj = np.array([o.position for o in objects], dtype=float).reshape(-1, 3)
         if obj.size == 0:
             qdot_t = self.nominal(q, dq, t) if self.nominal else np.zeros(n)
             qdot_t = self._limit(np.asarray(qdot_t, float))
@@ -228,11 +244,18 @@ class HierarchicalController:
         else:
             V_r, mu, qdot_a, eta, omega1, omega2, projected = self._combine(state, x_obj, target, res)
         V_p = res.value if res is not None else np.zeros(len(mu))
+        return self._finish(q, dq, t, pos, state.kin.jacobians, state.lam[:, 0], x_obj, normals, V_r, mu, V_p, qdot_a,
+                            eta, omega1, omega2, projected)
+
+    def _finish(self, q, dq, t, pos, jac, lam1, x_obj, normals, V_r, mu, V_p, qdot_a, eta, omega1, omega2, projected):
+        """The step from the combined terms on: the emergency response, the nominal task, (4.4.48)-(4.4.49),
+        the velocity limits and the info (shared by the fused and the separate measure calls)."""
+        n = q.size
         worst = int(np.argmax(V_r))
         x_rel = pos - x_obj
         if V_r[worst] >= self._v_contact:  # an object at a control point: the emergency response
-            qdot = self._emergency(state, x_rel, V_r, normals)
-            return qdot, HierarchicalInfo(1.0, 0.0, float(V_r[worst]), V_r, mu, V_p, state.lam[:, 0], eta,
+            qdot = self._emergency(jac, x_rel, V_r, normals)
+            return qdot, HierarchicalInfo(1.0, 0.0, float(V_r[worst]), V_r, mu, V_p, lam1, eta,
                                           False, float(mu[worst]), pos, Fault.OBJECT_AT_POINT, ("object_at_point",))
         self._last_rel = x_rel
         qdot_t = self.nominal(q, dq, t) if self.nominal is not None else np.zeros(n)
@@ -245,7 +268,7 @@ class HierarchicalController:
         flags: tuple[str, ...] = ()
         if qdot.shape != (n,) or not np.isfinite(qdot).all():
             qdot, fault, flags = np.zeros(n), Fault.NONFINITE_OUTPUT, ("nonfinite_output",)
-        return qdot, HierarchicalInfo(omega1, omega2, float(V_r[worst]), V_r, mu, V_p, state.lam[:, 0], eta,
+        return qdot, HierarchicalInfo(omega1, omega2, float(V_r[worst]), V_r, mu, V_p, lam1, eta,
                                       projected, float(mu[worst]), pos, fault, flags)
 
     def _witness_points(self, q, objects):
@@ -264,7 +287,7 @@ class HierarchicalController:
         x_obj = state.kin.positions - np.maximum(d, 0.0)[:, None] * n
         return state, x_obj, n
 
-    def _emergency(self, state, x_rel, V_r, normals=None) -> np.ndarray:
+    def _emergency(self, jac, x_rel, V_r, normals=None) -> np.ndarray:
         """q̇ = -k_r Σ ψᵀJ_v with ψ^i = -V_emerg² d^i at the points in contact (module docstring); in
         whole-body mode d^i is the link's normal n^i (known also in penetration)."""
         contact = V_r >= self._v_contact
@@ -280,9 +303,31 @@ class HierarchicalController:
                 if np.isfinite(r) and r > CONTACT_DISTANCE:
                     d = last[i] / r
             psi[i] = -self._v_e[i] ** 2 * d
-        qdot_r = -self.params.k_r * (psi[:, None, :] @ state.kin.jacobians[:, 3:])[:, 0].sum(axis=0)
+        qdot_r = -self.params.k_r * (psi[:, None, :] @ jac[:, 3:])[:, 0].sum(axis=0)
         qdot = self._limit(qdot_r)
         return qdot if np.isfinite(qdot).all() else np.zeros(len(qdot))
+
+    def _fused_kernel(self):
+        """The compiled :class:`~invariance.control.hierarchical_kernel.FusedStepKernel` when it applies
+        (point mode, no potential or the PSD distance with its own parameters and λ_tar > 0, compiled
+        kernels, not ``use_reference``), else None."""
+        if self.use_reference:
+            return None
+        if self._fused is None:
+            from invariance.measures.result import EIG_GAP_RTOL
+            from invariance.measures.target_direction import R_FLOOR
+
+            p = self.params
+            P = len(self.cps)
+            lam_tar = np.broadcast_to(np.asarray(p.lam_tar, float), (P,))
+            ok = (self.body is None and self.cps.compiled and p.potential in (None, "psd_distance")
+                  and not p.potential_params and bool(np.all(lam_tar > 0)))
+            self._fused = False
+            if ok:
+                kern = FusedStepKernel(P, self.cps.n, p.potential is not None, EIG_GAP_RTOL, R_FLOOR)
+                kern.set_params(self._v_d, self._v_e, self._mu_th, lam_tar, p.k_r, p.k_p, p.k)
+                self._fused = kern if kern.ok else False
+        return self._fused or None
 
     def _step_kernel(self, state):
         """The compiled :class:`~invariance.control.hierarchical_kernel.StepKernel` (compiled states only)."""

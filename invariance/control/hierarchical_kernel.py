@@ -27,19 +27,7 @@ class StepKernel:
         self.P, self.n = P, n
         sizes = {"pos": 3 * P, "obj": 3 * P, "Jv": 3 * n * P, "u": 3 * P, "A": 9 * P, "gp": n * P,
                  "vd": P, "ve": P, "muth": P, "k": 2}
-        # one point's terms, mapped over the points (a loop in C: the code does not grow with P)
-        x, o_, Jv_, u_, A_, gp_ = (ca.SX.sym(k, s) for k, s in
-                                   (("pos", 3), ("obj", 3), ("Jv", 3 * n), ("u", 3), ("A", 9), ("gp", n)))
-        vd, ve, muth = ca.SX.sym("vd"), ca.SX.sym("ve"), ca.SX.sym("muth")
-        x_rel = x - o_
-        dist = ca.fmax(ca.sqrt(ca.dot(x_rel, x_rel)), 1e-12)
-        psi = -x_rel / dist**3
-        Jv = ca.reshape(Jv_, n, 3).T
-        A = ca.reshape(A_, 3, 3).T
-        V_r1 = 1.0 / dist
-        mu1 = ca.sqrt(ca.fmax(ca.dot(u_, A @ u_), 0.0))
-        one = ca.Function("hier_point", [x, o_, Jv_, u_, A_, gp_, vd, ve, muth],
-                          [V_r1, mu1, (psi.T @ Jv).T, gp_, (V_r1 - vd) / (ve - vd), 1.0 - mu1 / muth])
+        one = step_point_function(n)  # one point's terms, mapped over the points (a loop in C)
         z = ca.MX.sym("z", sum(sizes.values()))
         seg, o = {}, 0
         for k, s in sizes.items():
@@ -47,17 +35,7 @@ class StepKernel:
             o += s
         per = map_points(one, P, [ca.reshape(seg[k], s // P, P) for k, s in sizes.items() if k != "k"])
         V_r, mu, dVr, gp, etas, zeta = per
-        k_r, k_p = seg["k"][0], seg["k"][1]
-        qdot_r, qdot_p = -k_r * ca.sum2(dVr), -k_p * ca.sum2(gp)
-        eta = ca.mmax(etas)
-        omega1 = ca.fmin(ca.fmax(eta, 0.0), 1.0)
-        omega2 = ca.fmin(ca.fmax(ca.mmax(zeta), 0.0), 1.0) if preparatory else ca.MX(0.0)
-        rr = ca.dot(qdot_r, qdot_r)
-        projected = ca.logic_and(ca.dot(qdot_p, qdot_r) < 0.0, rr > 0.0)
-        qdot_pp = ca.if_else(projected, qdot_p - qdot_r * ca.dot(qdot_r, qdot_p) / ca.if_else(projected, rr, 1.0),
-                             qdot_p)
-        qdot_a = (1.0 - omega2) * qdot_r + omega2 * qdot_pp
-        out = ca.vertcat(ca.vec(V_r), ca.vec(mu), qdot_a, eta, omega1, omega2, projected)
+        out = _combine(V_r, mu, dVr, gp, etas, zeta, seg["k"][0], seg["k"][1], preparatory)
         self.compiled = CompiledFunction(ca.Function("hier_step", [z], [ca.densify(out)]))
         self.ok = self.compiled.mode == "compiled"
         buf, o, self._in = self.compiled.input_buffer, 0, {}
@@ -87,3 +65,116 @@ class StepKernel:
         qdot_a = out[2 * P:2 * P + n]
         eta, omega1, omega2, projected = out[2 * P + n:]
         return V_r, mu, qdot_a, float(eta), float(omega1), float(omega2), bool(projected)
+
+
+def step_point_function(n: int) -> ca.Function:
+    """One point's (x_c, x_obj, J_v row-major, u_tar, A row-major, ∂V_p/∂q, V_danger, V_emergency, μ_th) ->
+    (V_r, μ, ψᵀJ_v, ∂V_p/∂q, (V_r - V_d)/(V_e - V_d), 1 - μ/μ_th) (:class:`StepKernel`, mapped over the points)."""
+    x, o_, Jv_, u_, A_, gp_ = (ca.SX.sym(k, s) for k, s in
+                               (("pos", 3), ("obj", 3), ("Jv", 3 * n), ("u", 3), ("A", 9), ("gp", n)))
+    vd, ve, muth = ca.SX.sym("vd"), ca.SX.sym("ve"), ca.SX.sym("muth")
+    x_rel = x - o_
+    dist = ca.fmax(ca.sqrt(ca.dot(x_rel, x_rel)), 1e-12)
+    psi = -x_rel / dist**3
+    Jv = ca.reshape(Jv_, n, 3).T
+    A = ca.reshape(A_, 3, 3).T
+    V_r1 = 1.0 / dist
+    mu1 = ca.sqrt(ca.fmax(ca.dot(u_, A @ u_), 0.0))
+    return ca.Function("hier_point", [x, o_, Jv_, u_, A_, gp_, vd, ve, muth],
+                       [V_r1, mu1, (psi.T @ Jv).T, gp_, (V_r1 - vd) / (ve - vd), 1.0 - mu1 / muth])
+
+
+def _combine(V_r, mu, dVr, gp, etas, zeta, k_r, k_p, preparatory: bool):
+    """The sums and maxima over the points of the mapped step terms: [V_r, μ, q̇_a, η, ω1, ω2, projected]."""
+    qdot_r, qdot_p = -k_r * ca.sum2(dVr), -k_p * ca.sum2(gp)
+    eta = ca.mmax(etas)
+    omega1 = ca.fmin(ca.fmax(eta, 0.0), 1.0)
+    omega2 = ca.fmin(ca.fmax(ca.mmax(zeta), 0.0), 1.0) if preparatory else ca.MX(0.0)
+    rr = ca.dot(qdot_r, qdot_r)
+    projected = ca.logic_and(ca.dot(qdot_p, qdot_r) < 0.0, rr > 0.0)
+    qdot_pp = ca.if_else(projected, qdot_p - qdot_r * ca.dot(qdot_r, qdot_p) / ca.if_else(projected, rr, 1.0),
+                         qdot_p)
+    qdot_a = (1.0 - omega2) * qdot_r + omega2 * qdot_pp
+    return ca.vertcat(ca.vec(V_r), ca.vec(mu), qdot_a, eta, omega1, omega2, projected)
+
+
+class FusedStepKernel:
+    """Everything of one hierarchical step after numpy's eigh in one compiled call: the eigen-derivatives
+    (A.3.22)-(A.3.24), the repulsive target direction (4.4.45)-(4.4.47), the PSD distance (4.3.38)-(4.3.39)
+    (``preparatory``) and the step arithmetic of :class:`StepKernel`, the per-point functions of
+    :class:`~invariance.measures.manipulability_kernel.EigenKernel`,
+    :class:`~invariance.measures.target_direction_kernel.RepulsiveKernel`,
+    :class:`~invariance.measures.psd_distance_kernel.PSDKernel` and :class:`StepKernel` composed into one
+    per-point function and mapped over the points (the same operations as the four calls; the tests
+    compare them).
+
+    Inputs (all points): λ descending (P, 3), U (P, 3, 3), ∂A (P, n, 3, 3), positions, x_obj, J_v, A;
+    parameters V_danger, V_emergency, μ_threshold, λ_tar (per point), k_r, k_p, k (set once).
+    Outputs: V_r, μ, V_p (0 without the preparatory potential), q̇_a, η, ω1, ω2, projected."""
+
+    def __init__(self, P: int, n: int, preparatory: bool, rtol: float, r_floor: float):
+        from invariance.measures.manipulability_kernel import eigen_point_function
+        from invariance.measures.psd_distance_kernel import psd_point_function
+        from invariance.measures.result import Status
+        from invariance.measures.target_direction_kernel import repulsive_point_function
+
+        self.P, self.n, self.preparatory = P, n, preparatory
+        m = 3
+        sym = ca.SX.sym
+        lam, U, dA, pos, obj, Jv, A = (sym(k, s) for k, s in (("lam", m), ("U", m * m), ("dA", n * m * m),
+                                                                ("pos", 3), ("obj", 3), ("Jv", 3 * n), ("A", 9)))
+        vd, ve, muth, lam_tar, kk = (sym(k) for k in ("vd", "ve", "muth", "lam_tar", "k"))
+        u, du, undef = repulsive_point_function(n, r_floor)(pos, obj, Jv)
+        if preparatory:
+            B, dU, deg = eigen_point_function(n, m, rtol)(lam, U, dA)
+            dlam1 = ca.vertcat(*[B[k * m * m] for k in range(n)])
+            du1 = ca.vertcat(*[dU[k * m * m + i * m] for k in range(n) for i in range(m)])
+            u1 = ca.vertcat(*[U[i * m] for i in range(m)])
+            tstat = undef * float(Status.UNDEFINED)
+            V_p, gp, _ = psd_point_function(n, m)(lam[0], dlam1, u1, du1, deg[1], u, du, tstat, lam_tar, kk)
+        else:
+            V_p, gp = ca.SX(0.0), ca.SX.zeros(n)
+        outs = step_point_function(n)(pos, obj, Jv, u, A, gp, vd, ve, muth)
+        one = ca.Function("hier_fused_point", [lam, U, dA, pos, obj, Jv, A, vd, ve, muth, lam_tar, kk],
+                          [ca.densify(o) for o in (*outs, V_p)])
+        sizes = {"lam": m * P, "U": m * m * P, "dA": n * m * m * P, "pos": 3 * P, "obj": 3 * P, "Jv": 3 * n * P,
+                 "A": 9 * P, "vd": P, "ve": P, "muth": P, "lam_tar": P, "k": 3}
+        z = ca.MX.sym("z", sum(sizes.values()))
+        seg, o = {}, 0
+        for key, s in sizes.items():
+            seg[key] = z[o:o + s]
+            o += s
+        k3 = seg["k"]
+        args = [ca.reshape(seg[key], s // P, P) for key, s in sizes.items() if key != "k"]
+        V_r, mu, dVr, gp_, etas, zeta, Vp = map_points(one, P, [*args, k3[2]])
+        out = _combine(V_r, mu, dVr, gp_, etas, zeta, k3[0], k3[1], preparatory)
+        out = ca.vertcat(out, ca.vec(Vp))
+        self.compiled = CompiledFunction(ca.Function("hier_fused", [z], [ca.densify(out)]))
+        self.ok = self.compiled.mode == "compiled"
+        buf, o, self._in = self.compiled.input_buffer, 0, {}
+        for key, s in sizes.items():
+            self._in[key] = buf[o:o + s]
+            o += s
+
+    def set_params(self, v_danger, v_emergency, mu_threshold, lam_tar, k_r, k_p, k):
+        """Write the per-point V_danger, V_emergency, μ_threshold, λ_tar and the gains k_r, k_p, k."""
+        inp = self._in
+        inp["vd"][:], inp["ve"][:], inp["muth"][:], inp["lam_tar"][:] = v_danger, v_emergency, mu_threshold, lam_tar
+        inp["k"][:] = (k_r, k_p, k)
+
+    def __call__(self, lam, U, dA, positions, x_obj, Jv, A):
+        """One compiled call: (V_r, μ, V_p, q̇_a, η, ω1, ω2, projected); x_obj (3,) or (P, 3)."""
+        P, n, inp = self.P, self.n, self._in
+        inp["lam"].reshape(P, 3)[...] = lam
+        inp["U"].reshape(P, 3, 3)[...] = U
+        if self.preparatory:
+            inp["dA"].reshape(P, n, 3, 3)[...] = dA
+        inp["pos"].reshape(P, 3)[...] = positions
+        inp["obj"].reshape(P, 3)[...] = x_obj
+        inp["Jv"].reshape(P, 3, n)[...] = Jv
+        inp["A"].reshape(P, 3, 3)[...] = A
+        out = self.compiled.call_buffer().copy()
+        V_r, mu = out[:P], out[P:2 * P]
+        qdot_a = out[2 * P:2 * P + n]
+        eta, omega1, omega2, projected = out[2 * P + n:2 * P + n + 4].tolist()
+        return V_r, mu, out[2 * P + n + 4:], qdot_a, eta, omega1, omega2, projected != 0.0

@@ -223,26 +223,7 @@ class EigenKernel:
 
     def __init__(self, P: int, n: int, m: int, rtol: float, compile: bool = True):
         self.P, self.n, self.m = P, n, m
-        lam, U, dA = ca.SX.sym("lam", m), ca.SX.sym("U", m * m), ca.SX.sym("dA", n * m * m)
-        Um = ca.reshape(U, m, m).T  # row-major
-        scale = ca.fmax(ca.fabs(lam[0]), 1e-300)
-        deg = ca.SX.zeros(m, m)
-        F = ca.SX.zeros(m, m)
-        for j in range(m):
-            for i in range(m):
-                if i != j:
-                    gap = lam[i] - lam[j]
-                    d = ca.fabs(gap) <= rtol * scale
-                    deg[j, i] = d
-                    F[j, i] = ca.if_else(d, 0.0, 1.0 / ca.if_else(d, 1.0, gap))
-        Bs, dUs = [], []
-        for k in range(n):
-            dAk = ca.reshape(dA[k * m * m:(k + 1) * m * m], m, m).T
-            Bk = Um.T @ dAk @ Um
-            Bs.append(Bk)
-            dUs.append(Um @ (F * Bk))
-        one = ca.Function("eig_derivatives", [lam, U, dA], [ca.densify(_c_flat(Bs)), ca.densify(_c_flat(dUs)),
-                                                            ca.densify(_c_flat([deg]))])
+        one = eigen_point_function(n, m, rtol)
         nl, nu, na = P * m, P * m * m, P * n * m * m
         z = ca.MX.sym("z", nl + nu + na)
         outs = map_points(one, P, [ca.reshape(z[:nl], m, P), ca.reshape(z[nl:nl + nu], m * m, P),
@@ -267,3 +248,28 @@ class EigenKernel:
         dU = out[nb:2 * nb].reshape(P, n, m, m)
         deg = out[2 * nb:].reshape(P, m, m) != 0.0
         return B, np.diagonal(B, axis1=-2, axis2=-1), dU, deg
+
+
+def eigen_point_function(n: int, m: int, rtol: float) -> ca.Function:
+    """One point's eigen-derivatives: (λ descending (m,), U row-major (m²,), ∂A (n m²,)) ->
+    (B = Uᵀ∂AU, ∂U = U (F ∘ B), degenerate mask), each row-major (:class:`EigenKernel`, mapped over the points)."""
+    lam, U, dA = ca.SX.sym("lam", m), ca.SX.sym("U", m * m), ca.SX.sym("dA", n * m * m)
+    Um = ca.reshape(U, m, m).T  # row-major
+    scale = ca.fmax(ca.fabs(lam[0]), 1e-300)
+    deg = ca.SX.zeros(m, m)
+    F = ca.SX.zeros(m, m)
+    for j in range(m):
+        for i in range(m):
+            if i != j:
+                gap = lam[i] - lam[j]
+                d = ca.fabs(gap) <= rtol * scale
+                deg[j, i] = d
+                F[j, i] = ca.if_else(d, 0.0, 1.0 / ca.if_else(d, 1.0, gap))
+    Bs, dUs = [], []
+    for k in range(n):
+        dAk = ca.reshape(dA[k * m * m:(k + 1) * m * m], m, m).T
+        Bk = Um.T @ dAk @ Um
+        Bs.append(Bk)
+        dUs.append(Um @ (F * Bk))
+    return ca.Function("eig_derivatives", [lam, U, dA], [ca.densify(_c_flat(Bs)), ca.densify(_c_flat(dUs)),
+                                                         ca.densify(_c_flat([deg]))])

@@ -106,7 +106,38 @@ def test_compiled_hierarchical_step_equals_numpy(indy7, potential, weight):
                 else [ObjectState(0.5 * rng.normal(size=3)), ObjectState(rng.normal(size=3))])
         qa, ia = fast.step(q, 0 * q, objs, 0.0)
         qb, ib = ref.step(q, 0 * q, objs, 0.0)
-        assert fast._kernel and ref._kernel is None
+        assert (fast._fused or fast._kernel) and ref._kernel is None and not ref._fused
         assert _rel(qa, qb) < 1e-10 and ia.projected == ib.projected
         for key in ("V_r", "mu", "V_p", "eta", "omega1", "omega2"):
             assert _rel(np.asarray(getattr(ia, key)), np.asarray(getattr(ib, key))) < 1e-10, key
+
+
+@pytest.mark.parametrize("potential", [None, "psd_distance"])
+@pytest.mark.parametrize("weight", ["kinematic", "dynamic"])
+def test_fused_hierarchical_step_equals_the_separate_calls(indy7, potential, weight):
+    """The one-call step (FusedStepKernel: eigen-derivatives, repulsive direction, PSD distance and the
+    step arithmetic) = the four compiled calls it replaces (use_reference), to rounding, for one and
+    two objects, per-point λ_tar and an object at a control point (the emergency response)."""
+    from invariance.control.hierarchical import HierarchicalController, HierarchicalParams
+    from invariance.objects import ObjectState
+
+    pts = points_for(indy7)
+    params = HierarchicalParams(potential=potential, weight=weight, v_danger=1.0, v_emergency=4.0, k=0.7,
+                                lam_tar=np.linspace(0.5, 2.0, len(pts)), velocity_limits=[2.0] * indy7.nv)
+    fast = HierarchicalController(indy7, pts, params)
+    ref = HierarchicalController(indy7, pts, params)
+    ref.use_reference = True
+    rng = np.random.default_rng(9)
+    for i in range(8):
+        q = rng.uniform(-np.pi, np.pi, indy7.nv)
+        objs = ([ObjectState(0.5 * rng.normal(size=3))] if i % 2
+                else [ObjectState(0.5 * rng.normal(size=3)), ObjectState(rng.normal(size=3))])
+        if i == 6:  # an object at the first control point
+            objs = [ObjectState(fast.cps.kinematics(q).positions[0])]
+        qa, ia = fast.step(q, 0 * q, objs, 0.0)
+        qb, ib = ref.step(q, 0 * q, objs, 0.0)
+        assert fast._fused and not ref._fused and ref._kernel
+        assert ia.fault == ib.fault and ia.flags == ib.flags and ia.projected == ib.projected
+        assert _rel(qa, qb) < 1e-13 and (ia.fault == 2) == (i == 6)
+        for key in ("V_r", "mu", "V_p", "lambda1", "cp_pos", "eta", "omega1", "omega2", "V_r_max", "mu_worst"):
+            assert _rel(np.asarray(getattr(ia, key)), np.asarray(getattr(ib, key))) < 1e-13, key
