@@ -247,11 +247,12 @@ class HierarchicalController:
         return self._finish(q, dq, t, pos, state.kin.jacobians, state.lam[:, 0], x_obj, normals, V_r, mu, V_p, qdot_a,
                             eta, omega1, omega2, projected)
 
-    def _finish(self, q, dq, t, pos, jac, lam1, x_obj, normals, V_r, mu, V_p, qdot_a, eta, omega1, omega2, projected):
+    def _finish(self, q, dq, t, pos, jac, lam1, x_obj, normals, V_r, mu, V_p, qdot_a, eta, omega1, omega2,
+                projected) -> tuple[np.ndarray, HierarchicalInfo]:
         """The step from the combined terms on: the emergency response, the nominal task, (4.4.48)-(4.4.49),
         the velocity limits and the info (shared by the fused and the separate measure calls)."""
         n = q.size
-        worst = int(np.argmax(V_r))
+        worst = int(V_r.argmax())
         x_rel = pos - x_obj
         if V_r[worst] >= self._v_contact:  # an object at a control point: the emergency response
             qdot = self._emergency(jac, x_rel, V_r, normals)
@@ -374,7 +375,7 @@ class HierarchicalController:
     def _limit(self, qdot: np.ndarray) -> np.ndarray:
         if self._vel is None:
             return qdot
-        scale = np.max(np.abs(qdot) / self._vel)
+        scale = float((np.abs(qdot) / self._vel).max())
         return qdot / scale if scale > 1.0 else qdot
 
 

@@ -379,16 +379,14 @@ class InvarianceController:
 
     def _row_masks(self, kind, partner):
         """Masks of the row kinds and partner indices, cached for the evaluator's (fixed) arrays."""
-        key = (id(kind), id(partner))
         c = self._masks
-        if c is None or c[0] != key or c[1] is not kind or c[2] is not partner:
+        if c is None or c[0] is not kind or c[1] is not partner:
             is_prep = kind == PREP
             has_prep = bool(is_prep.any())
-            c = (key, kind, partner, is_prep, ~is_prep, kind == CART, has_prep,
-                 np.maximum(partner, 0), partner >= 0, partner < 0)
-            self._masks = c
+            c = self._masks = (kind, partner, (is_prep, ~is_prep, kind == CART, has_prep,
+                                               np.maximum(partner, 0), partner >= 0, partner < 0))
             self._prep_alone = bool((is_prep & (partner < 0)).any())
-        return c[3:]
+        return c[2]
 
     def _row_pairs(self, rows):
         """(point index, object index) per row (-1 for joint rows), cached for the evaluator's rows."""
