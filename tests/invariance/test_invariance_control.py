@@ -98,7 +98,10 @@ def test_dangerous_initial_state_needs_the_preparatory_constraint(name):
         runs[(use, socp)] = simulate(robot, InvarianceController(ev, PDNominal(q0, 4.0, 4.0), s), q0, x0, v, 2600)
     margin = 0.1
     _, d_rep, modes_rep, _ = runs[(False, "analytic")]
-    assert d_rep < 1e-3  # A_r = 0: repulsive-only does nothing, the object passes through
+    # A_r ≈ 0 (authority ~1e-11): repulsive-only cannot avoid, the object passes through the tool point
+    # (within 1.2 mm: since the sampled rule, the row's rate -y/T on that tiny authority moves the arm
+    # a little, 0.25 rad of joint path in indy7_invariance_dangerous, instead of not at all)
+    assert d_rep < 0.01
     assert Mode.DANGEROUS_INITIAL not in modes_rep
     for key in ((True, "analytic"), (True, "clarabel")):
         _, dmin, modes, _ = runs[key]
