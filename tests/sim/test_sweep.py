@@ -423,8 +423,11 @@ def test_ctrl_c_stops_a_sweep_on_a_local_cluster_its_workers_too_and_keeps_the_r
 
     path = _write(tmp_path, TINY.replace("scenarios: 4", "scenarios: 40").replace("duration: 0.12", "duration: 0.5"))
     out = tmp_path / "out"
+    # as from a terminal: SIGINT at its default even if this test runs where it is ignored (a
+    # background job of a non-interactive shell, e.g. CI started with `&`), which the child would inherit
     proc = subprocess.Popen([sys.executable, "-m", "sim.cli", "sweep", str(path), "--out", str(out), "--workers", "2"],
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None:
         if (out / RESULTS).is_file() and len(read_rows(out / RESULTS)) >= 2:
