@@ -163,7 +163,17 @@ class SingularApproachTraj(_Strict):
     sign: Annotated[Literal[1, -1], BeforeValidator(_not_bool)] = 1
     hint: Optional[Vec3] = None  # pick the sign of u_m pointing along this world vector
     stop_distance: NonNegativeLength = 0.0
+    # keep going past the point's initial position at the same velocity (a straight line through it,
+    # the object of Fig. 5.4 that pushes the arm to the end of its retreat and passes): no stop_distance then
+    pass_through: StrictBool = False
     t_start: StartTime = 0.0
+
+    @model_validator(mode="after")
+    def _through_or_stop(self):
+        if self.pass_through and self.stop_distance:
+            raise _located_error(("stop_distance",), "an object with pass_through: true does not stop: "
+                                 "remove stop_distance or pass_through", None)
+        return self
 
 
 class WaypointsTraj(_Strict):

@@ -110,8 +110,12 @@ def _build_objects(spec: ExperimentSpec, model, points: dict, q0) -> tuple[list[
                 start = target + tr.distance * u
                 entry["trajectory"]["resolved_start"] = start.tolist()
                 entry["trajectory"]["resolved_direction"] = (-u).tolist()
-                traj = Approach(start, target, max(tr.speed, 1e-9), tr.stop_distance, tr.t_start) if tr.speed > 0 \
-                    else Static(start)
+                if tr.speed <= 0:
+                    traj = Static(start)
+                elif tr.pass_through:
+                    traj = Line(start.tolist(), (-u).tolist(), tr.speed, tr.t_start)
+                else:
+                    traj = Approach(start, target, tr.speed, tr.stop_distance, tr.t_start)
             else:
                 target = pos0[name] if name is not None else np.asarray(tr.target, float)
                 if (tr.start is None) == (tr.start_offset is None):

@@ -8,13 +8,16 @@ description: >-
   dangerous initial state: the SOCP (5.3.29), analytic.
 robot: indy7
 q0_deg: [-90, -40, 50, -10, 90, 0]  # the tool's most mobile direction u1 is within 15° of y
-duration: 3.0
+duration: 5.0
 control_points:
   - {name: tool, frame: tool}
 objects:
   - name: ball
     radius: 0.05
-    trajectory: {kind: singular_approach, axis: major, point: tool, distance: 0.6, speed: 0.3, hint: [0, 1, 0]}
+    # along u1 at 0.3 m/s and on past the tool's initial position, as the thesis's object: it pushes the
+    # tool back until the arm's retreat ends (~4 s) and passes; Fig. 5.4's contrast is in that end phase
+    trajectory: {kind: singular_approach, axis: major, point: tool, distance: 0.6, speed: 0.3, hint: [0, 1, 0],
+                 pass_through: true}
 controller_defaults:
   type: invariance
   invariance:

@@ -11,7 +11,15 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
        I = {i : y_i + T ẏ_i(U_nom) ≥ 0}      (U_nom would leave the set within one step)
 
    A preparatory row is considered while the repulsive row of the same point and object is in I
-   (section 5.3.3), or while it is in recovery (4.).
+   (section 5.3.3), while it is in recovery (4.), and (the band rule) while it is not in violation
+   (y_p ≤ ``prep_violation_tol``), U_nom would push it out within one step (y_p + T ẏ_p(U_nom) ≥ 0)
+   and its repulsive row r is within one step's reach of its threshold, y_r + T ẏ_max,r ≥ 0 with a
+   finite ẏ_max,r (ẏ_max of 4.; without input bounds the band is empty). The band holds h_p at its
+   threshold, it never starts a recovery (that needs y_p > tol). Without the band, a repulsive
+   row held at its threshold leaves I every other step (the corrected input takes it a little
+   below, U_nom would take it back), and on each of those steps U_nom alone drives h_p, which
+   (through u_tar = ∂h_r/∂x/‖·‖, a function of ẋ) then rises past its threshold in a sawtooth.
+   "Active" in the thesis's rule is read as "active within one step under an admissible input".
 3. Rates (the sampled-data rule). Each enforced row gets ẏ_i = A_i U - b_i ≤ c_i with
 
        c_i = max(-y_i / T,  ẏ_min,i),   ẏ_min,i = min_{lb ≤ U ≤ ub} A_i U - b_i
@@ -523,6 +531,11 @@ class InvarianceController:
             prep = is_prep if use is None else use & is_prep
             considered = prep & (p_none | active[p_idx] & p_has)
             near = None
+            held = active & (y <= self.s.prep_violation_tol)
+            if dt and count_nonzero(held & prep & ~considered):  # the band rule of step 2.
+                mr = self._max_rates(A, b)
+                near = y + dt * mr >= 0
+                considered |= prep & held & p_has & (near & np.isfinite(mr))[p_idx]
             if rec_on:  # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach
                 near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
                 rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
@@ -643,9 +656,17 @@ class InvarianceController:
         rec = self._recovering
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
-            considered = prep & (p_none | active[p_idx] & p_has)
             # the rows some admissible input could push out within one step
-            near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
+            if dt:
+                mr = self._max_rates(A, b)
+                near = y + dt * mr >= 0
+                # considered while the repulsive row is in I, or (the band rule of step 2.) while U_nom
+                # would push a preparatory row not in violation (y_p ≤ tol) out within one step and the
+                # repulsive row is within one step's reach under finite bounds
+                band = active & (y <= self.s.prep_violation_tol) & (near & np.isfinite(mr))[p_idx]
+            else:
+                near, band = active, np.zeros_like(active)
+            considered = prep & (p_none | p_has & (active[p_idx] | band))
             # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
             rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
             rec |= considered & (y > self.s.prep_violation_tol)  # ... and starts at y_p > tol

@@ -4,10 +4,13 @@ import json
 import numpy as np
 import pytest
 
+from invariance.measures.control_points import ControlPoint
+from modules import assemble
 from modules.config_paths import find_config, list_configs, shipped_configs
 from modules.yaml_lines import load_plain
 from sim.experiment import run_experiment
 from sim.experiment_config import ExperimentConfigError, load_experiment
+from sim.runner import _build_objects, _q0
 
 EXP = shipped_configs() / "experiments"
 
@@ -272,3 +275,50 @@ def check_solvers_agree(r):
     assert r.metrics["analytic + analytic SOCP"][key] < 1e-6
     for m in r.metrics.values():
         assert m["collision"] is False
+
+
+def check_fig_5_4(r):
+    """Fig. 5.4: in the active phase (from h_r's first arrival within 0.01 of its threshold, about 1.1 s,
+    until it first falls 0.05 below it, when the arm's retreat ends and the ball passes, about 4 s)
+    repulsive-only lets h_p rise far past its threshold at the end; with the preparatory constraint h_p
+    stays at or below it the whole active phase. (Afterwards h_p may rise, with the repulsive row out
+    of reach: "not a problem since the repulsive constraint is no longer active", section 5.4.)"""
+    peak = {}
+    for label in ("repulsive only", "repulsive + preparatory"):
+        y_r, y_p = _series(r, label, "y_r"), _series(r, label, "y_p")
+        on = int(np.argmax(y_r >= -0.01))
+        assert y_r[on] >= -0.01, label
+        below = np.flatnonzero(y_r[on:] < -0.05)
+        off = on + int(below[0]) if below.size else y_r.size
+        peak[label] = np.nanmax(y_p[on:off])
+        assert np.nanmax(y_r) < 0.02 and r.metrics[label]["collision"] is False, label
+    assert peak["repulsive only"] > 1.0, peak
+    assert peak["repulsive + preparatory"] < 2e-3, peak
+
+
+@pytest.mark.slow
+def test_chapter5_fig_5_4_preparatory_constraint_holds_h_p_in_the_active_phase(tmp_path):
+    check_fig_5_4(run_experiment(experiment_file("indy7_invariance_safe"), tmp_path, plots=False))
+
+
+def test_chapter5_fig_5_4_preparatory_constraint_holds_h_p_in_the_active_phase_at_4ms(tmp_path):
+    check_fig_5_4(run_experiment(experiment_file("indy7_invariance_safe"), tmp_path, ["dt=0.004"], plots=False))
+
+
+def test_pass_through_goes_on_past_the_point_and_refuses_a_stop_distance():
+    """``pass_through: true``: the singular approach is a line through the point's initial position
+    (Fig. 5.4's object), at the same speed after the arrival time; with a stop_distance it is refused."""
+    spec, _ = load_experiment(EXP / "indy7_invariance_safe.yaml")
+    robot = assemble(spec.robot)
+    model = robot.to_pinocchio()
+    points = {p.name: ControlPoint(frame=p.frame, link=p.link, offset=p.offset, name=p.name)
+              for p in spec.control_points}
+    (ball,), (entry,) = _build_objects(spec, model, points, _q0(spec, robot.dof))
+    start = np.array(entry["trajectory"]["resolved_start"])
+    d = np.array(entry["trajectory"]["resolved_direction"])
+    for t in (1.0, 2.0, 3.0, 4.5):  # arrival at 0.6 m / 0.3 m/s = 2 s, then on along the same line
+        s = ball.trajectory.state(t)
+        np.testing.assert_allclose(s.position, start + 0.3 * t * d, atol=1e-12)
+        np.testing.assert_allclose(s.velocity, 0.3 * d, atol=1e-12)
+    with pytest.raises(ExperimentConfigError, match="stop_distance"):
+        load_experiment(EXP / "indy7_invariance_safe.yaml", ["objects.0.trajectory.stop_distance=0.1"])

@@ -141,3 +141,32 @@ def test_random_safe_starts_100():
     assert s["left"] == s["left_bound_limited"] <= 1, s
     assert max(r.excess_r for r in res if not r.bound_limited) < 1e-3, s
     assert s["switches_max"] <= 200, s
+
+
+def _band(y_r):
+    # the repulsive row just below its threshold, the nominal input lowering it (not in I); the
+    # nominal input raises the preparatory row (A_p U_nom = 2) from just below its threshold
+    return Rows([y_r, -1e-4], [[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0])
+
+
+@pytest.mark.parametrize("use_reference", [False, True])
+def test_preparatory_row_is_held_while_its_repulsive_row_is_within_reach(use_reference):
+    """The band rule (step 2. of the module docstring): with the repulsive row out of I but within one
+    step's reach (y_r + T ẏ_max,r = -5e-3 + 1e-3·10 ≥ 0), U_nom would take h_p over its threshold
+    within one step: the preparatory row is enforced (as printed, considered only with the repulsive
+    row in I, U = U_nom and h_p rises; the sawtooth of Fig. 5.4's end phase)."""
+    ev = _band(-5e-3)
+    ctl = _ctl(ev, [-1.0, 2.0])
+    ctl.use_reference = use_reference
+    u, info = ctl.step(np.zeros(2), np.zeros(2))
+    yd = ev.A @ u - ev.b
+    assert info.mode == Mode.CORRECTIVE and list(info.active) == [1]
+    assert ev.y[1] + DT * yd[1] <= 1e-9  # h_p stays at or below its threshold after the step
+    assert ev.y[0] + DT * yd[0] < 0  # and the repulsive row stays in the set
+    # the repulsive row out of one step's reach (y_r + T ẏ_max,r = -0.02 + 0.01 < 0): the thesis's rule,
+    # the nominal input
+    ev = _band(-0.02)
+    ctl = _ctl(ev, [-1.0, 2.0])
+    ctl.use_reference = use_reference
+    u, info = ctl.step(np.zeros(2), np.zeros(2))
+    assert info.mode == Mode.NOMINAL and np.array_equal(u, [-1.0, 2.0])
