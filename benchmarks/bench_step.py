@@ -2,7 +2,8 @@
 Pinocchio's floor for the same quantities, at 1/10/50/100 control points; and the compile time
 per point count.
 
-    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--compile | --compile-only]
+    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--strict]
+                                    [--compile | --compile-only]
 
 The code measured is the one imported: ``PYTHONPATH=<another checkout> python benchmarks/bench_step.py``
 times that checkout with this script (the before/after table of README's Performance paragraph).
@@ -11,10 +12,24 @@ Controllers (each built once per point count, then timed *interleaved*: every ro
 of steps of each in turn, the table shows the median over rounds of the per-step time, so a load
 change of the machine hits all columns alike and the ratios are measured in one run):
 
-* ``inv-analytic`` / ``inv-osqp``: the invariance controller (ch. 5) with the kinetostatic danger
-  field (5.4.31) and its preparatory constraint (5.3.23) on every point (the points of
-  bench_invariance_control.py: on the tool, 1 cm apart, one object 6 cm away approaching, so the
-  repulsive rows are active and the corrective QP runs every step);
+* ``inv-osqp``: the invariance controller (ch. 5) with the kinetostatic danger field (5.4.31) and
+  its preparatory constraint (5.3.23) on every point (the points of bench_invariance_control.py: on
+  the tool, 1 cm apart, one object 6 cm away approaching, so the repulsive rows are active and the
+  corrective QP (5.2.15) runs every step, OSQP);
+* ``inv-analytic`` / ``inv-osqp-df``: the same with the danger field only (no preparatory row) and
+  the same state, analytic (5.2.16) / OSQP. With the preparatory rows the analytic solution never
+  applies here: (5.2.16) holds every enforced row at equality, and the considered preparatory row
+  (y_p ≈ -8.8, rate bound -y_p/T ≈ 8800) is not binding at the QP's solution, so its equality asks
+  for more than the bounds ±1e3 (flag ``analytic_violates_bounds``) and every step ran OSQP as
+  well (the ``inv-analytic`` of the earlier tables). At 10 points and more the active rows
+  outnumber the joints (or are nearly parallel, 1 cm apart), so (5.2.16) does not apply at all;
+
+Every case names the solver it must use; the solver each step reports (``info.solver``) is
+checked on the warm-up steps and after the timing, and a case whose solver is another one (e.g.
+the analytic case falling back to OSQP) is not timed: its column shows ``n/a`` and a line below
+the table says which solver ran and why (the step's flags; ``--strict``: exit status 1 then).
+Under each row, the solvers the cases' steps reported (the baselines: ``osqp``, or ``nominal``
+when the clipped nominal input meets their rows and no QP is solved).
 * ``hier-rep`` / ``hier-kin`` / ``hier-dyn``: the hierarchical controller (4.4), repulsive only,
   + kinematic PSD, + dynamic PSD preparatory potential (the points of bench_hierarchical.py: the
   tool and points on every link);
@@ -69,15 +84,18 @@ def object_near_tool(robot):
     return ObjectState.many(p_tool[None] + np.array([[0.06, 0.02, 0.0]]), np.array([[-0.5, 0.0, 0.0]]))
 
 
-def invariance_controller(model, points, solver):
-    """The ch. 5 controller of the module docstring (danger field + preparatory on every point)."""
+def invariance_controller(model, points, solver, preparatory=True):
+    """The ch. 5 controller of the module docstring (danger field, + preparatory on every point)."""
     from invariance.constraints.constraint_set import ConstraintSet
     from invariance.constraints.danger_fields import kinetostatic_danger_field
     from invariance.constraints.preparatory import PreparatoryConstraint
     from invariance.control.invariance_control import InvarianceController, InvarianceSettings
 
     df = kinetostatic_danger_field(k1=0.05, k2=0.05, gamma=1.0, threshold=1.0)
-    ev = ConstraintSet(model, points, 1).add(df).add(PreparatoryConstraint(df, lam_tar=2.0, threshold=10.0)).build()
+    cs = ConstraintSet(model, points, 1).add(df)
+    if preparatory:
+        cs = cs.add(PreparatoryConstraint(df, lam_tar=2.0, threshold=10.0))
+    ev = cs.build()
     return InvarianceController(ev, lambda q_, dq_, t: -4.0 * dq_, InvarianceSettings(
         solver=solver, accel_lower=-1e3, accel_upper=1e3))
 
@@ -124,8 +142,16 @@ def pinocchio_floor(model, points, what):
     return {"J": j_only, "JdJ": j_jdot, "JdJM": j_jdot_minv}[what]
 
 
+def solver_of(result) -> tuple[str | None, tuple]:
+    """(the solver a step reports, its flags): ``info.solver`` of a controller's (u, info), None for
+    a step without one (the hierarchical controller, Pinocchio)."""
+    info = result[1] if isinstance(result, tuple) and len(result) == 2 else None
+    return getattr(info, "solver", None), tuple(getattr(info, "flags", ()) or ())
+
+
 def cases(P):
-    """name -> a zero-argument step function, for P points (all built before timing)."""
+    """name -> (a zero-argument step function, the solver its steps must report or None: not
+    checked, only reported), for P points (all built before timing)."""
     from invariance.control.baselines.distance_cbf import DistanceCBF, DistanceCBFParams
     from invariance.control.baselines.velocity_damper import VelocityDamper, VelocityDamperParams
     from modules import assemble
@@ -135,25 +161,49 @@ def cases(P):
     tp, lp = tool_points(P), link_points(model, P)
     ob = object_near_tool(robot)
     obj_h = ob  # the hierarchical controller sees the same object
-    out = {}
-    for solver in ("analytic", "osqp"):
-        c = invariance_controller(model, tp, solver)
-        out[f"inv-{solver}"] = (lambda c=c: c.step(Q, DQ, ob))
+    out: dict = {}
+    for name, solver, prep in (("inv-osqp", "osqp", True), ("inv-analytic", "analytic", False),
+                               ("inv-osqp-df", "osqp", False)):
+        c = invariance_controller(model, tp, solver, prep)
+        out[name] = ((lambda c=c: c.step(Q, DQ, ob)), solver)
     for case in ("rep", "kin", "dyn"):
         c = hierarchical_controller(model, lp, case)
-        out[f"hier-{case}"] = (lambda c=c: c.step(Q, DQ, obj_h, 0.0))
+        out[f"hier-{case}"] = ((lambda c=c: c.step(Q, DQ, obj_h, 0.0)), None)
     nominal = lambda q_, dq_, t: -4.0 * dq_  # noqa: E731
     cbf = DistanceCBF(model, tp, DistanceCBFParams(), nominal=nominal)
-    out["cbf"] = lambda: cbf.step(Q, DQ, ob)
+    out["cbf"] = (lambda: cbf.step(Q, DQ, ob)), None  # osqp, or nominal when the clipped nominal meets the rows
     damper = VelocityDamper(model, tp, VelocityDamperParams(), nominal=nominal)
-    out["damper"] = lambda: damper.step(Q, DQ, ob)
-    out["pin-J"] = pinocchio_floor(model, lp, "J")
-    out["pin-J,J̇"] = pinocchio_floor(model, tp, "JdJ")
-    out["pin-J,J̇,M⁻¹"] = pinocchio_floor(model, lp, "JdJM")
-    for f in out.values():  # build / load every kernel, warm the solvers
-        for _ in range(20):
-            f()
+    out["damper"] = (lambda: damper.step(Q, DQ, ob)), None
+    out["pin-J"] = pinocchio_floor(model, lp, "J"), None
+    out["pin-J,J̇"] = pinocchio_floor(model, tp, "JdJ"), None
+    out["pin-J,J̇,M⁻¹"] = pinocchio_floor(model, lp, "JdJM"), None
     return out
+
+
+def check_solvers(cs: dict) -> tuple[dict, dict]:
+    """Warm up every case (build / load its kernels, warm its solver: 20 steps) and check that each
+    step reports the solver the case names (if it names one): ({name: step function} of the cases
+    that do, {name: (solvers used, flags)} of all)."""
+    ok, used = {}, {}
+    for name, (f, want) in cs.items():
+        seen = [solver_of(f()) for _ in range(20)]
+        solvers = sorted({s or "-" for s, _ in seen})
+        used[name] = (solvers, seen[-1][1])
+        if want is None or solvers == [want]:
+            ok[name] = f
+    return ok, used
+
+
+def recheck(cs: dict, used: dict, timed) -> list[str]:
+    """The cases timed whose step, after the timing, reports another solver than the named one."""
+    bad = []
+    for name in timed:
+        f, want = cs[name]
+        s, flags = solver_of(f())
+        if want is not None and s != want:
+            used[name] = (sorted({*used[name][0], s or "-"}), flags)
+            bad.append(name)
+    return bad
 
 
 def interleaved(fns: dict, rounds: int, batch: int) -> dict:
@@ -208,6 +258,7 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=50)
     ap.add_argument("--compile", action="store_true", help="also the compile times (fresh processes)")
     ap.add_argument("--compile-only", action="store_true", help="only the compile times")
+    ap.add_argument("--strict", action="store_true", help="exit 1 if a case used another solver than its own")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -218,17 +269,38 @@ def main() -> None:
         compile_times(points)
         return
     print(f"one step [µs], medians of {args.rounds} interleaved rounds of {args.batch} steps; load "
-          f"{os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
+          f"{os.getloadavg()[0]:.2f} ({os.cpu_count()} cores); n/a: the case's step used another solver "
+          "than the named one (not timed, see below)")
     head = None
+    notes, mismatch = [], False
+    nan = float("nan")
     for P in points:
-        t = interleaved(cases(P), args.rounds, args.batch)
+        cs = cases(P)
+        fns, used = check_solvers(cs)
+        t = interleaved(fns, args.rounds, args.batch)
+        for name in recheck(cs, used, list(fns)):
+            t[name] = nan  # the solver changed during the timing: not a figure of the named solver
         if head is None:
-            head = list(t)
-            print(f"{'points':>6} " + " ".join(f"{k:>12}" for k in head) + f" {'cbf/inv-a':>10} {'cbf/inv-o':>10}")
-        print(f"{P:>6} " + " ".join(f"{t[k]:>12.1f}" for k in head)
-              + f" {t['cbf'] / t['inv-analytic']:>10.2f} {t['cbf'] / t['inv-osqp']:>10.2f}", flush=True)
+            head = list(cs)
+            print(f"{'points':>6} " + " ".join(f"{k:>12}" for k in head)
+                  + f" {'cbf/inv-o':>10} {'an/osqp-df':>10}")
+        cell = {k: (f"{t[k]:>12.1f}" if t.get(k, nan) == t.get(k, nan) else f"{'n/a':>12}") for k in head}
+        ratio = [t.get("cbf", nan) / t.get("inv-osqp", nan), t.get("inv-analytic", nan) / t.get("inv-osqp-df", nan)]
+        print(f"{P:>6} " + " ".join(cell[k] for k in head) + "".join(
+            f" {r:>10.2f}" if r == r else f" {'n/a':>10}" for r in ratio), flush=True)
+        for name, (f, want) in cs.items():
+            solvers, flags = used[name]
+            if want is not None and solvers != [want]:
+                mismatch = True
+                notes.append(f"!! {name} at {P} points: the step used {'/'.join(solvers)}, not {want} "
+                             f"(flags {', '.join(flags) or 'none'}): not timed")
+        print("       solvers: " + ", ".join(f"{k} {'/'.join(used[k][0])}" for k in head if used[k][0] != ["-"]))
+    for line in notes:
+        print(line)
     if args.compile:
         compile_times(points)
+    if mismatch and args.strict:
+        sys.exit(1)
 
 
 if __name__ == "__main__":
