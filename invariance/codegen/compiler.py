@@ -36,6 +36,7 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import Any, Hashable, Iterable
 
 import casadi as ca
 import numpy as np
@@ -173,6 +174,24 @@ def _build_library(fs, names, cc: str | None):
     return so, key
 
 
+def segments(sizes: Iterable[tuple[Hashable, int]]) -> dict[Any, tuple[int, int]]:
+    """(start, stop) of each named segment of a packed vector, the segments laid end to end in the
+    order given: ``[("q", 6), ("dq", 6)]`` -> ``{"q": (0, 6), "dq": (6, 12)}``."""
+    out, o = {}, 0
+    for name, size in sizes:
+        if name in out:
+            raise ConfigurationError(f"segment {name!r} appears twice in the packed layout")
+        out[name] = (o, o + int(size))
+        o += int(size)
+    return out
+
+
+def split(v, sizes: Iterable[tuple[Hashable, int]]) -> dict:
+    """``v[start:stop]`` of each named segment of :func:`segments` (slices of a CasADi symbol, or
+    views of a numpy array): the one place a kernel's packed input is cut into its arguments."""
+    return {name: v[a:b] for name, (a, b) in segments(sizes).items()}
+
+
 class CompiledFunction:
     """z (dense vector) -> out (dense vector) through a compiled CasADi function, or interpreted.
 
@@ -265,6 +284,16 @@ class CompiledFunction:
     def input_buffer(self) -> np.ndarray:
         """Write the input here and call :meth:`call_buffer` to skip one copy."""
         return self._in
+
+    def input_views(self, sizes: Iterable[tuple[Hashable, int]]) -> dict:
+        """Named views of :attr:`input_buffer`, the segments (name, size) laid end to end from its
+        start (:func:`split`; the kernel writes its arguments there, then :meth:`call_buffer`)."""
+        sizes = list(sizes)
+        total = sum(int(size) for _, size in sizes)
+        if total > self.n_in:
+            raise ConfigurationError(f"input segments of {self.f.name()}: {total} entries in all, its input "
+                                     f"has {self.n_in}")
+        return split(self._in, sizes)
 
     def call_buffer(self) -> np.ndarray:
         """Evaluate at :attr:`input_buffer`; returns the (reused) output buffer."""

@@ -16,7 +16,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.compiler import CompiledFunction, split
 
 _CACHE: dict = {}
 
@@ -28,8 +28,8 @@ def _mapped(one: ca.Function, P: int) -> tuple[ca.Function, list[int], list[int]
     n_in = [one.nnz_in(i) for i in range(one.n_in())]
     n_out = [one.nnz_out(i) for i in range(one.n_out())]
     z = ca.MX.sym("z", P * sum(n_in))
-    offs = np.concatenate([[0], np.cumsum([P * s for s in n_in])])
-    outs = map_points(one, P, [ca.reshape(z[int(offs[i]):int(offs[i + 1])], s, P) for i, s in enumerate(n_in)])
+    seg = split(z, [(i, P * s) for i, s in enumerate(n_in)])
+    outs = map_points(one, P, [ca.reshape(seg[i], s, P) for i, s in enumerate(n_in)])
     return ca.Function(one.name() + "_map", [z], [ca.vertcat(*[ca.vec(o) for o in outs])]), n_in, n_out
 
 
@@ -55,11 +55,7 @@ class MappedKernel:
         self.P = P
         self.compiled = CompiledFunction(f)
         self.ok = self.compiled.mode == "compiled"
-        buf = self.compiled.input_buffer
-        o, self._in = 0, []
-        for s in self.n_in:
-            self._in.append(buf[o:o + P * s])
-            o += P * s
+        self._in = list(self.compiled.input_views([(i, P * s) for i, s in enumerate(self.n_in)]).values())
 
     def _run(self, *args) -> list[np.ndarray]:
         for view, a in zip(self._in, args):

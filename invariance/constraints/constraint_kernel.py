@@ -34,7 +34,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.compiler import CompiledFunction, segments
 from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_kinematics
 from invariance.constraints.design import JointConstraint
@@ -147,24 +147,21 @@ class ConstraintKernel:
         self.S = S
         dynamic = any(w == "dynamic" for _, w in slots)
         self.dynamic = dynamic
-        sizes = [("q", n), ("dq", n)]
+        sizes: list[tuple[object, int]] = [("q", n), ("dq", n)]
         if dynamic:
             sizes += [("Minv", n * n), ("C", n * n)]
         self.n_prefix = sum(s for _, s in sizes)
         sizes += [("lam", 3 * S), ("U", 9 * S), ("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K)]
-        self.param_offsets = []
-        o_par = sum(s for _, s in sizes)
-        for e, _, _, N in layout:
+        npars = []
+        for k, (e, _, _, N) in enumerate(layout):  # the parameters of every entry, (N_e, n_params) each
             c = e.constraint
             npar = c.n_params_total if isinstance(c, PreparatoryConstraint) else c.n_params
-            self.param_offsets.append((o_par, N, npar))
-            o_par += N * npar
-        n_in = o_par
+            sizes.append((("params", k), N * npar))
+            npars.append((N, npar))
+        seg = segments(sizes)
+        self.param_offsets = [(seg[("params", k)][0], N, npar) for k, (N, npar) in enumerate(npars)]
+        n_in = sum(s for _, s in sizes)
         z = ca.MX.sym("z", n_in)
-        seg, o = {}, 0
-        for name, s in sizes:
-            seg[name] = (o, o + s)
-            o += s
         self.segments = seg
 
         def part(name):
@@ -231,18 +228,18 @@ class ConstraintKernel:
             self.compiled, self.manip_compiled = CompiledFunction.group([F, fA], compile=compile)
         else:
             self.compiled, self.manip_compiled = CompiledFunction(F, compile=compile), None
-        buf = self.compiled.input_buffer
-        self.buffer = buf
-        self.q, self.dq = buf[slice(*seg["q"])], buf[slice(*seg["dq"])]
+        self.buffer = self.compiled.input_buffer
+        views = self.compiled.input_views(sizes)
+        self.q, self.dq = views["q"], views["dq"]
         if dynamic:
-            self.Minv = buf[slice(*seg["Minv"])].reshape(n, n)
-            self.C = buf[slice(*seg["C"])].reshape(n, n)
-        self.lam = buf[slice(*seg["lam"])].reshape(S, 3)
-        self.U = buf[slice(*seg["U"])].reshape(S, 3, 3)
-        self.xo = buf[slice(*seg["xo"])].reshape(K, 3)
-        self.vo = buf[slice(*seg["vo"])].reshape(K, 3)
-        self.ao = buf[slice(*seg["ao"])].reshape(K, 3)
-        self.params = [buf[o:o + N * npar].reshape(N, npar) for o, N, npar in self.param_offsets]
+            self.Minv = views["Minv"].reshape(n, n)
+            self.C = views["C"].reshape(n, n)
+        self.lam = views["lam"].reshape(S, 3)
+        self.U = views["U"].reshape(S, 3, 3)
+        self.xo = views["xo"].reshape(K, 3)
+        self.vo = views["vo"].reshape(K, 3)
+        self.ao = views["ao"].reshape(K, 3)
+        self.params = [views[("params", k)].reshape(N, npar) for k, (N, npar) in enumerate(npars)]
         mn = m * (n + 2)
         self.out_rows = (0, mn)
         self.out_rep = (mn, mn + m)

@@ -274,8 +274,8 @@ class ConstraintEvaluator:
         F = ca.Function("constraint_step", [zs], [ca.densify(ca.vertcat(*outs))])
         self.function = F
         self.compiled = CompiledFunction(F, compile=compile)
-        buf = self.compiled.input_buffer
-        self._views = [buf[o:o + d * N].reshape(N, d) for (_, o, d, N) in self._layout]
+        views = self.compiled.input_views([(k, d * N) for k, (_, _, d, N) in enumerate(self._layout)])
+        self._views = [views[k].reshape(N, d) for k, (_, _, d, N) in enumerate(self._layout)]
         # points that need a manipulability state, per weight
         self._prep_points: dict[str, set[int]] = {}
         for e in cset.entries:

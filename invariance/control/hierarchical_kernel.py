@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.compiler import CompiledFunction, split
 from invariance.codegen.mapped_kernel import map_points
 
 
@@ -29,19 +29,13 @@ class StepKernel:
                  "vd": P, "ve": P, "muth": P, "k": 2}
         one = step_point_function(n)  # one point's terms, mapped over the points (a loop in C)
         z = ca.MX.sym("z", sum(sizes.values()))
-        seg, o = {}, 0
-        for k, s in sizes.items():
-            seg[k] = z[o:o + s]
-            o += s
+        seg = split(z, sizes.items())
         per = map_points(one, P, [ca.reshape(seg[k], s // P, P) for k, s in sizes.items() if k != "k"])
         V_r, mu, dVr, gp, etas, zeta = per
         out = _combine(V_r, mu, dVr, gp, etas, zeta, seg["k"][0], seg["k"][1], preparatory)
         self.compiled = CompiledFunction(ca.Function("hier_step", [z], [ca.densify(out)]))
         self.ok = self.compiled.mode == "compiled"
-        buf, o, self._in = self.compiled.input_buffer, 0, {}
-        for k, s in sizes.items():
-            self._in[k] = buf[o:o + s]
-            o += s
+        self._in = self.compiled.input_views(sizes.items())
 
     def set_params(self, v_danger, v_emergency, mu_threshold, k_r, k_p):
         """Write the per-point v_danger, v_emergency, μ_threshold and the gains k_r, k_p into the input buffer."""
@@ -140,10 +134,7 @@ class FusedStepKernel:
         sizes = {"lam": m * P, "U": m * m * P, "dA": n * m * m * P, "pos": 3 * P, "obj": 3 * P, "Jv": 3 * n * P,
                  "A": 9 * P, "vd": P, "ve": P, "muth": P, "lam_tar": P, "k": 3}
         z = ca.MX.sym("z", sum(sizes.values()))
-        seg, o = {}, 0
-        for key, s in sizes.items():
-            seg[key] = z[o:o + s]
-            o += s
+        seg = split(z, sizes.items())
         k3 = seg["k"]
         args = [ca.reshape(seg[key], s // P, P) for key, s in sizes.items() if key != "k"]
         V_r, mu, dVr, gp_, etas, zeta, Vp = map_points(one, P, [*args, k3[2]])
@@ -151,10 +142,7 @@ class FusedStepKernel:
         out = ca.vertcat(out, ca.vec(Vp))
         self.compiled = CompiledFunction(ca.Function("hier_fused", [z], [ca.densify(out)]))
         self.ok = self.compiled.mode == "compiled"
-        buf, o, self._in = self.compiled.input_buffer, 0, {}
-        for key, s in sizes.items():
-            self._in[key] = buf[o:o + s]
-            o += s
+        self._in = self.compiled.input_views(sizes.items())
 
     def set_params(self, v_danger, v_emergency, mu_threshold, lam_tar, k_r, k_p, k):
         """Write the per-point V_danger, V_emergency, μ_threshold, λ_tar and the gains k_r, k_p, k."""

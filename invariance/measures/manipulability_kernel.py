@@ -32,7 +32,7 @@ import logging
 import casadi as ca
 import numpy as np
 
-from invariance.codegen.compiler import CompiledFunction
+from invariance.codegen.compiler import CompiledFunction, split
 from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import _c_flat, _skew, check_symbolic_fk, symbolic_kinematics
 
@@ -225,23 +225,24 @@ class EigenKernel:
         self.P, self.n, self.m = P, n, m
         one = eigen_point_function(n, m, rtol)
         nl, nu, na = P * m, P * m * m, P * n * m * m
+        sizes = [("lam", nl), ("U", nu), ("dA", na)]
         z = ca.MX.sym("z", nl + nu + na)
-        outs = map_points(one, P, [ca.reshape(z[:nl], m, P), ca.reshape(z[nl:nl + nu], m * m, P),
-                                   ca.reshape(z[nl + nu:], n * m * m, P)])
+        seg = split(z, sizes)
+        outs = map_points(one, P, [ca.reshape(seg["lam"], m, P), ca.reshape(seg["U"], m * m, P),
+                                   ca.reshape(seg["dA"], n * m * m, P)])
         flat = [ca.vec(o) for o in outs]
         self.function = ca.Function("eig_kernel", [z], [ca.vertcat(*flat)])
         self.compiled = CompiledFunction(self.function, compile=compile)
-        self._buf = self.compiled.input_buffer
-        self._sl = (slice(0, nl), slice(nl, nl + nu), slice(nl + nu, nl + nu + na))
+        self._in = self.compiled.input_views(sizes)
         self._nb = P * n * m * m
 
     def evaluate(self, lam: np.ndarray, U: np.ndarray, dA: np.ndarray):
         """B (P, n, m, m), dlam (P, n, m), dU (P, n, m, m), degenerate (P, m, m) bool."""
         P, n, m = self.P, self.n, self.m
-        buf, (a, b, c) = self._buf, self._sl
-        buf[a].reshape(lam.shape)[...] = lam
-        buf[b].reshape(U.shape)[...] = U
-        buf[c] = dA.ravel()
+        inp = self._in
+        inp["lam"].reshape(lam.shape)[...] = lam
+        inp["U"].reshape(U.shape)[...] = U
+        inp["dA"][:] = dA.ravel()
         out = self.compiled.call_buffer().copy()
         nb = self._nb
         B = out[:nb].reshape(P, n, m, m)
