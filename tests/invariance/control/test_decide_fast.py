@@ -1,8 +1,8 @@
-"""The invariance controller's fast decision (``_decide``) against its numpy reference
-(``_decide_reference``, ``use_reference = True``): two controllers stepped in lockstep on the same
-states give bit-identical inputs and the same info fields, in the nominal (no row active), corrective,
-dangerous-initial-state and bounded cases; and the one-row multiplier check of the analytic solution
-agrees with the least-squares one."""
+"""The invariance controller's decision (``_decide``, with its early exits) against the plain numpy
+oracle (decide_oracle.ReferenceDecision: the reference decision it replaced, one array operation per
+step): two controllers stepped in lockstep on the same states give bit-identical inputs and the same
+info fields, in the nominal (no row active), corrective, dangerous-initial-state and bounded cases;
+and the one-row multiplier check of the analytic solution agrees with the least-squares one."""
 import numpy as np
 import pytest
 
@@ -15,6 +15,7 @@ from invariance.measures.control_points import ControlPoint
 from invariance.objects import ObjectState
 
 from ..ic_helpers import robot_model, zoh_step
+from .decide_oracle import ReferenceDecision
 
 FIELDS = ("mode", "solver", "status", "flags", "prep_row", "detail")
 
@@ -35,8 +36,7 @@ def _lockstep(name, q0, x0, v, steps, settings, prep=True, points=1):
     ev = _evaluator(name, prep, points)
     nominal = PDNominal(q0, 4.0, 4.0)
     fast = InvarianceController(ev, nominal, InvarianceSettings(**settings))
-    ref = InvarianceController(ev, nominal, InvarianceSettings(**settings))
-    ref.use_reference = True
+    ref = ReferenceDecision(ev, nominal, InvarianceSettings(**settings))
     q, dq = q0.copy(), np.zeros(len(q0))
     modes = set()
     for k in range(steps):
@@ -95,8 +95,7 @@ def test_no_active_row_returns_the_clipped_nominal_like_the_reference():
         s = InvarianceSettings(accel_lower=None if bound is None else -bound,
                                accel_upper=None if bound is None else bound)
         fast = InvarianceController(ev, lambda q, dq, t: -20.0 * dq, s)
-        ref = InvarianceController(ev, lambda q, dq, t: -20.0 * dq, s)
-        ref.use_reference = True
+        ref = ReferenceDecision(ev, lambda q, dq, t: -20.0 * dq, s)
         for _ in range(20):
             q, dq = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
             obj = ObjectState.many(np.array([[5.0, 5.0, 5.0]]), np.zeros((1, 3)))
