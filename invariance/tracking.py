@@ -59,12 +59,25 @@ class TrackerParams:
         return math.sqrt(float(chi2.ppf(self.confidence, 3))) if self.confidence > 0.0 else 0.0
 
 
+_MAX_CACHED_TAUS = 256
+
+
+def cv_model(tau: float, accel: float) -> tuple[np.ndarray, np.ndarray]:
+    """F(τ) = [[1, τ], [0, 1]] and Q(τ) = a² [[τ⁴/4, τ³/2], [τ³/2, τ²]] of the constant-velocity
+    model (module docstring; Bar-Shalom et al. 2001, sec. 6.3.3), built afresh."""
+    a2 = accel ** 2
+    F = np.array([[1.0, tau], [0.0, 1.0]])
+    Q = a2 * np.array([[tau ** 4 / 4, tau ** 3 / 2], [tau ** 3 / 2, tau ** 2]])
+    return F, Q
+
+
 class ObjectTracker:
     """The constant-velocity Kalman filter of the module docstring for K objects at once."""
 
     def __init__(self, params: TrackerParams | None = None, **kwargs) -> None:
         self.params = params if params is not None else TrackerParams(**kwargs)
         self._kappa = self.params.kappa
+        self._fq: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # τ -> (F, Q) (transition)
         self.reset()
 
     def reset(self) -> None:
@@ -80,10 +93,20 @@ class ObjectTracker:
         return self._s is not None
 
     def _propagate(self, P: np.ndarray, tau: float) -> np.ndarray:
-        a2 = self.params.accel ** 2
-        F = np.array([[1.0, tau], [0.0, 1.0]])
-        Q = a2 * np.array([[tau ** 4 / 4, tau ** 3 / 2], [tau ** 3 / 2, tau ** 2]])
+        """F(τ) P F(τ)ᵀ + Q(τ) (module docstring), F and Q from :meth:`transition`."""
+        F, Q = self.transition(tau)
         return F @ P @ F.T + Q
+
+    def transition(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """(F(τ), Q(τ)) of the constant-velocity model, kept per τ: a loop asks for a few τ only (the
+        sample period, the control instants' offsets from the newest sample), so they are built
+        once each, by :func:`cv_model` (the same arrays bit for bit). Do not modify them."""
+        fq = self._fq.get(tau)
+        if fq is None:
+            if len(self._fq) >= _MAX_CACHED_TAUS:  # a loop whose τ never repeats: start over
+                self._fq.clear()
+            fq = self._fq[tau] = cv_model(tau, self.params.accel)
+        return fq
 
     def update(self, s: float, y: np.ndarray) -> None:
         """The sample taken at instant ``s`` [s] (increasing): positions ``y`` (K, 3) [m]."""

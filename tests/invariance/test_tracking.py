@@ -130,3 +130,39 @@ def test_the_shapes_grow_by_the_margin():
     assert (cap.radius, cap.length, cap.axis) == (pytest.approx(0.05), 0.3, (1.0, 0.0, 0.0))
     assert grown(Box((0.1, 0.2, 0.3)), 0.01).half_extents == pytest.approx((0.11, 0.21, 0.31))
     assert grown(None, 0.01) is None and grown(Sphere(0.05), 0.0) == Sphere(0.05)
+
+
+def test_the_cached_transition_is_the_rebuilt_one_bit_for_bit(monkeypatch):
+    """F(τ), Q(τ) kept per τ equal cv_model's fresh arrays exactly, and a tracker fed a noisy
+    sampled track as sim.sensing feeds it (samples at j/f delivered L late, predictions at the
+    control instants k·dt) gives the same predictions bit for bit as one that rebuilds F and Q at
+    every call, while building them for a few τ only."""
+    import invariance.tracking as tracking
+    from invariance.tracking import cv_model
+
+    rng = np.random.default_rng(3)
+    cached, fresh = ObjectTracker(noise=0.004, accel=7.0), ObjectTracker(noise=0.004, accel=7.0)
+    for tau in (0.0, 1e-3, 0.004, 1 / 240, 0.0123, 1e-3):  # 1e-3 twice: the second from the cache
+        for a, b in zip(cached.transition(tau), cv_model(tau, 7.0)):
+            assert a.tobytes() == b.tobytes()
+    assert len(cached._fq) == 5
+    cached._fq.clear()
+    fresh.transition = lambda tau: cv_model(tau, 7.0)  # type: ignore[method-assign]  # no cache
+    builds: list[float] = []
+    monkeypatch.setattr(tracking, "cv_model", lambda tau, a: builds.append(tau) or cv_model(tau, a))
+    dt, rate, latency = 1e-3, 250.0, 0.01
+    x0, v = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
+    j, calls = 0, 0
+    for k in range(2000):
+        t = k * dt
+        if j / rate + latency <= t + 1e-12:  # sample j arrives now
+            y = x0 + (j / rate) * v + rng.normal(scale=0.004, size=(2, 3))
+            cached.update(j / rate, y)
+            fresh.update(j / rate, y)
+            j, calls = j + 1, calls + 1
+        if cached.started:
+            (x1, v1, m1), (x2, v2, m2) = cached.predict(t), fresh.predict(t)
+            assert x1.tobytes() == x2.tobytes() and v1.tobytes() == v2.tobytes() and m1 == m2, k
+            calls += 1
+    # ~2400 propagations; F and Q built once per τ met, a few dozen τ (the rounding of t - s)
+    assert calls > 1900 and 0 < len(builds) < 100 and len(set(builds)) == len(builds) == len(cached._fq)
