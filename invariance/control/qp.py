@@ -145,7 +145,12 @@ class OsqpCorrection:
     the tests' random problems, at the same cost).
 
     ``weights`` (n,), positive: the objective is ½(U - U_nom)ᵀ diag(w) (U - U_nom) instead (default
-    w = 1; e.g. the slack weights of :mod:`invariance.control.baselines.distance_filter`)."""
+    w = 1; e.g. the slack weights of :mod:`invariance.control.baselines.distance_filter`).
+
+    OSQP's termination check stays at its default interval (every 25 iterations): on the problems
+    of closed-loop runs (benchmarks/bench_osqp_settings.py) checking every 10, 5 or 1 iterations
+    saves 2-13 % of the iterations and no CPU time (each check costs a residual evaluation); only a
+    problem repeated unchanged (warm start at the solution) stops sooner."""
 
     name = "osqp"
 
