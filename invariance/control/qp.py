@@ -149,8 +149,9 @@ class OsqpCorrection:
 
     OSQP's termination check stays at its default interval (every 25 iterations): on the problems
     of closed-loop runs (benchmarks/bench_osqp_settings.py) checking every 10, 5 or 1 iterations
-    saves 2-13 % of the iterations and no CPU time (each check costs a residual evaluation); only a
-    problem repeated unchanged (warm start at the solution) stops sooner."""
+    saves 3-13, 4-20 or 8-28 % of the iterations but no CPU time (10, 5: the same within the noise;
+    1: up to 2x slower, each check is a residual evaluation); only a problem repeated unchanged
+    (warm-started at its solution, as in bench_step.py) stops sooner."""
 
     name = "osqp"
 
