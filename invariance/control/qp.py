@@ -150,7 +150,7 @@ class OsqpCorrection:
     OSQP's termination check stays at its default interval (every 25 iterations): on the problems
     of closed-loop runs (benchmarks/bench_osqp_settings.py) checking every 10, 5 or 1 iterations
     saves 3-13, 4-20 or 8-28 % of the iterations but no CPU time (10, 5: the same within the noise;
-    1: up to 2x slower, each check is a residual evaluation); only a problem repeated unchanged
+    1: up to 2.4x slower, each check is a residual evaluation); only a problem repeated unchanged
     (warm-started at its solution, as in bench_step.py) stops sooner."""
 
     name = "osqp"
