@@ -13,6 +13,8 @@ import pytest
 from invariance.constraints.constraint_set import ConstraintValues
 from invariance.control.invariance_control import InvarianceController, InvarianceSettings, Mode
 
+from .decide_oracle import ReferenceDecision
+
 DT = 1e-3
 
 
@@ -40,9 +42,9 @@ class Rows:
                                 np.zeros(self.m, bool))
 
 
-def _ctl(ev, u_nom, **kw):
+def _ctl(ev, u_nom, cls=InvarianceController, **kw):
     s = InvarianceSettings(solver="osqp", socp_radius=5.0, accel_lower=-10.0, accel_upper=10.0, dt=DT, **kw)
-    return InvarianceController(ev, lambda q, dq, t: np.asarray(u_nom, float), s)
+    return cls(ev, lambda q, dq, t: np.asarray(u_nom, float), s)
 
 
 def _conflict():
@@ -149,15 +151,14 @@ def _band(y_r):
     return Rows([y_r, -1e-4], [[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0])
 
 
-@pytest.mark.parametrize("use_reference", [False, True])
-def test_preparatory_row_is_held_while_its_repulsive_row_is_within_reach(use_reference):
+@pytest.mark.parametrize("cls", [InvarianceController, ReferenceDecision])
+def test_preparatory_row_is_held_while_its_repulsive_row_is_within_reach(cls):
     """The band rule (step 2. of the module docstring): with the repulsive row out of I but within one
     step's reach (y_r + T ẏ_max,r = -5e-3 + 1e-3·10 ≥ 0), U_nom would take h_p over its threshold
     within one step: the preparatory row is enforced (as printed, considered only with the repulsive
     row in I, U = U_nom and h_p rises; the sawtooth of Fig. 5.4's end phase)."""
     ev = _band(-5e-3)
-    ctl = _ctl(ev, [-1.0, 2.0])
-    ctl.use_reference = use_reference
+    ctl = _ctl(ev, [-1.0, 2.0], cls)
     u, info = ctl.step(np.zeros(2), np.zeros(2))
     yd = ev.A @ u - ev.b
     assert info.mode == Mode.CORRECTIVE and list(info.active) == [1]
@@ -166,7 +167,6 @@ def test_preparatory_row_is_held_while_its_repulsive_row_is_within_reach(use_ref
     # the repulsive row out of one step's reach (y_r + T ẏ_max,r = -0.02 + 0.01 < 0): the thesis's rule,
     # the nominal input
     ev = _band(-0.02)
-    ctl = _ctl(ev, [-1.0, 2.0])
-    ctl.use_reference = use_reference
+    ctl = _ctl(ev, [-1.0, 2.0], cls)
     u, info = ctl.step(np.zeros(2), np.zeros(2))
     assert info.mode == Mode.NOMINAL and np.array_equal(u, [-1.0, 2.0])
