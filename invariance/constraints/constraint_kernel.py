@@ -26,8 +26,10 @@ Per step: [q, q̇ (, M⁻¹, C)] are written into one input buffer; the *manipul
 if there are preparatory constraints) reads its prefix and returns the A of every slot; numpy's
 eigh of those; eigenvalues and eigenvectors are written into the same buffer; the *constraint
 call* returns the rows (y_i, A_i, b_i), the λ1-repeated flags of the rows and the point motion.
-The object states and the parameters live in the buffer too (parameters written only when they
-change). Both calls are :class:`~invariance.codegen.compiler.CompiledFunction` (gcc, disk cache).
+The object states, the points' local positions p_loc and the parameters live in the buffer too
+(parameters and p_loc written only when they change: p_loc once for fixed control points, every
+step for the moving points of whole-body mode, :mod:`invariance.control.whole_body_invariance`;
+the same compiled code serves both). Both calls are :class:`~invariance.codegen.compiler.CompiledFunction` (gcc, disk cache).
 """
 from __future__ import annotations
 
@@ -120,8 +122,9 @@ class ConstraintKernel:
 
     Buffer layout (one float64 vector): q, q̇, [M⁻¹, C (n² each, row-major) if a dynamic-weight
     preparatory constraint exists], eigenvalues (S, 3), eigenvectors (S, 3, 3) of the S
-    manipulability slots, object positions, velocities, accelerations (K, 3 each), parameters of
-    every entry (N_e, n_params) in entry order. Output of the constraint call: rows (m, n + 2),
+    manipulability slots, object positions, velocities, accelerations (K, 3 each), the points'
+    local positions p_loc (P, 3) in their parent joint frames (:attr:`local`), parameters of every
+    entry (N_e, n_params) in entry order. Output of the constraint call: rows (m, n + 2),
     λ1-repeated flag per row (m), then per point p (P, 3), ṗ (P, 3), J_v (P, 3, n), J̇_v (P, 3, n),
     J̇_v q̇ (P, 3), R (P, 3, 3) (C order)."""
 
@@ -151,7 +154,7 @@ class ConstraintKernel:
         if dynamic:
             sizes += [("Minv", n * n), ("C", n * n)]
         self.n_prefix = sum(s for _, s in sizes)
-        sizes += [("lam", 3 * S), ("U", 9 * S), ("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K)]
+        sizes += [("lam", 3 * S), ("U", 9 * S), ("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K), ("local", 3 * P)]
         self.param_offsets = []
         o_par = sum(s for _, s in sizes)
         for e, _, _, N in layout:
@@ -175,7 +178,9 @@ class ConstraintKernel:
         frames, w, v, wd, vd = robot(q, dq)
         # every point in one mapped call (a loop in C: the code does not grow with P)
         sel = ca.reshape(frames, 12, n + 1)[:, [int(j) for j in cps.parent_joint]]  # (12, P) parent frames
-        pm = map_points(point, P, [sel, ca.DM(cps.local_positions.T), ca.DM(cps.support.T), w, v, wd, vd, dq])
+        # the points' link-local positions are an input (segment "local"): written once for fixed points,
+        # every step for the moving points of a whole-body set (ConstraintEvaluator.set_local_positions)
+        pm = map_points(point, P, [sel, ca.reshape(part("local"), 3, P), ca.DM(cps.support.T), w, v, wd, vd, dq])
         pos, pdot, Jv_all, Jdv_all, a0_all = pm[:5]  # (3, P), (3, P), (3n, P), (3n, P), (3, P)
         extra = [part("Minv"), part("C")] if dynamic else []
         # manipulability slots, one mapped call per weight, columns in slot order
@@ -242,6 +247,8 @@ class ConstraintKernel:
         self.xo = buf[slice(*seg["xo"])].reshape(K, 3)
         self.vo = buf[slice(*seg["vo"])].reshape(K, 3)
         self.ao = buf[slice(*seg["ao"])].reshape(K, 3)
+        self.local = buf[slice(*seg["local"])].reshape(P, 3)  # p_loc of every point, parent joint frame
+        self.local[...] = cps.local_positions
         self.params = [buf[o:o + N * npar].reshape(N, npar) for o, N, npar in self.param_offsets]
         mn = m * (n + 2)
         self.out_rows = (0, mn)

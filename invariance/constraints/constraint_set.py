@@ -129,8 +129,10 @@ class ConstraintSet:
                 out.append(int(w))
         return np.array(out, dtype=int)
 
-    def add(self, constraint: Constraint, points=None, objects=None) -> "ConstraintSet":
-        """Apply ``constraint`` to the given points (indices or names, default all) and objects."""
+    def add(self, constraint: Constraint, points=None, objects=None, pairs=None) -> "ConstraintSet":
+        """Apply ``constraint`` to the given points (indices or names, default all) and objects (every
+        point with every object), or to the explicit (point, object) ``pairs`` (a sequence of index
+        pairs: e.g. each moving point of a whole-body set against its own object only)."""
         if any(e.constraint.name == constraint.name for e in self.entries):
             raise ConstraintError(f"a constraint named {constraint.name!r} is already in the set")
         if isinstance(constraint, JointConstraint):
@@ -141,10 +143,19 @@ class ConstraintSet:
         if not isinstance(constraint, (CartesianConstraint, PreparatoryConstraint)):
             raise ConstraintTypeError(f"unsupported constraint type {type(constraint).__name__}")
         names = [p.name for p in self.points]
-        pi = self._index(points, names, len(self.points), "control point")
-        oi = self._index(objects, [], self.n_objects, "object")
-        P, O = np.meshgrid(pi, oi, indexing="ij")
-        P, O = P.ravel(), O.ravel()
+        if pairs is not None:
+            if points is not None or objects is not None:
+                raise ConstraintError(f"{constraint.name}: give pairs= or points=/objects=, not both")
+            pp = np.asarray(pairs, dtype=int).reshape(-1, 2)
+            if len(pp) == 0:
+                raise ConstraintError(f"{constraint.name}: pairs= is empty")
+            P = self._index(pp[:, 0], names, len(self.points), "control point")
+            O = self._index(pp[:, 1], [], self.n_objects, "object")
+        else:
+            pi = self._index(points, names, len(self.points), "control point")
+            oi = self._index(objects, [], self.n_objects, "object")
+            P, O = np.meshgrid(pi, oi, indexing="ij")
+            P, O = P.ravel(), O.ravel()
         if isinstance(constraint, PreparatoryConstraint):
             rep = [e for e in self.entries if e.constraint is constraint.repulsive]
             prep_defaults = np.r_[constraint.repulsive.defaults, constraint.defaults]
@@ -157,20 +168,20 @@ class ConstraintSet:
         return self
 
     def set_param(self, constraint: str, **values) -> None:
-        """Change parameters of one constraint for all its pairs (no rebuild, no recompile).
+        """Change parameters of one constraint (no rebuild, no recompile): a scalar sets the value for all
+        its pairs, an array (N,) one value per pair in the order of :meth:`add` (e.g. λ_tar per link).
+        The other parameters keep their values.
 
         Parameters of a repulsive constraint also update the preparatory constraints built on it."""
         for e in self.entries:
             c = e.constraint
             if c.name == constraint:
                 if isinstance(c, PreparatoryConstraint):
-                    o = c.repulsive.n_params
-                    e.params[:, o:] = _replace(e.params[0, o:], c.param_names, values)
+                    _replace(e.params, c.repulsive.n_params, c.param_names, values, c.name)
                 else:
-                    e.params[:, :c.n_params] = _replace(e.params[0, :c.n_params], c.param_names, values)
+                    _replace(e.params, 0, c.param_names, values, c.name)
             elif isinstance(c, PreparatoryConstraint) and c.repulsive.name == constraint:
-                r = c.repulsive
-                e.params[:, :r.n_params] = _replace(e.params[0, :r.n_params], r.param_names, values)
+                _replace(e.params, 0, c.repulsive.param_names, values, c.name)
         for ev in getattr(self, "_evaluators", []):
             ev.refresh_params()
 
@@ -182,13 +193,18 @@ class ConstraintSet:
         return ev
 
 
-def _replace(p, names, values):
-    p = p.copy()
-    for k, v in values.items():
+def _replace(params: np.ndarray, offset: int, names, values, owner: str) -> None:
+    """Write ``values`` (name -> scalar, or one value per pair) into the columns offset + index(name) of
+    ``params`` (N, ·) in place; unknown names raise UnknownParameterError, a wrong count ConstraintError."""
+    for k in values:
         if k not in names:
             raise UnknownParameterError(k, names)
-        p[names.index(k)] = float(v)
-    return p
+    for k, v in values.items():
+        a = np.asarray(v, dtype=float)
+        if a.ndim > 1 or (a.ndim == 1 and a.size != len(params)):
+            raise ConstraintError(f"{owner}: {k} has {a.size} values for {len(params)} pairs; give one value "
+                                  "or one per pair")
+        params[:, offset + names.index(k)] = a
 
 
 class _LazyMotion:
@@ -315,6 +331,15 @@ class ConstraintEvaluator:
                 V[:, o:o + c.n_params_total] = e.params
             else:
                 V[:, 9 + 3 * self.n:] = e.params
+
+    def set_local_positions(self, local: np.ndarray) -> None:
+        """Move the control points on their links: ``local`` (P, 3) in the frames of their parent joints
+        (the moving control points of whole-body mode, :mod:`invariance.control.whole_body_invariance`,
+        placed anew every step). Parent joints and supports stay; the compiled kernel reads p_loc from
+        its input buffer (no rebuild), the numpy path from its point set."""
+        self.motion.cps.set_local_positions(local)  # checks the shape (ControlPointError)
+        if self._kernel is not None:
+            self._kernel.local[...] = local
 
     def evaluate(self, q, dq, objects: Sequence[ObjectState] | None = None,
                  input: str = "acceleration") -> ConstraintValues:
