@@ -235,7 +235,9 @@ class PreparatorySpec(_Strict):
     :class:`invariance.constraints.preparatory.PreparatoryConstraint`)."""
 
     k: Gain = 1.0
-    lam_tar: PositiveGain = 1.0
+    # a number, one per control point (per link with whole_body), or {factor, samples}: factor · sup λ1 of
+    # each control point (each link with whole_body), resolved by the runner
+    lam_tar: Union[PositiveGain, LambdaTarget, list[PositiveGain]] = 1.0
     threshold: Threshold = 0.5
     weight: Literal["kinematic", "dynamic"] = "kinematic"
     name: Optional[str] = None
@@ -357,7 +359,7 @@ class DistanceCBFSpec(_Strict):
     rho_linear: float = Field(default=1e4, ge=0, allow_inf_nan=False)
 
 
-WHOLE_BODY_TYPES = ("hierarchical", "velocity_damper", "distance_cbf")  # the controllers with ``whole_body: true``
+WHOLE_BODY_TYPES = ("hierarchical", "invariance", "velocity_damper", "distance_cbf")  # with ``whole_body: true``
 
 
 class ControllerSpec(_Strict):
@@ -381,8 +383,10 @@ class ControllerSpec(_Strict):
     invariance: dict = Field(default_factory=dict)  # type invariance: constraints, controller, nominal
     velocity_damper: VelocityDamperSpec = Field(default_factory=VelocityDamperSpec)  # type velocity_damper
     distance_cbf: DistanceCBFSpec = Field(default_factory=DistanceCBFSpec)  # type distance_cbf
-    # whole-body coverage (hierarchical, velocity_damper, distance_cbf): every link's closest point to every
-    # object (invariance.measures.whole_body) instead of the control points; distances are then surface to surface
+    # whole-body coverage (WHOLE_BODY_TYPES): every link's closest point to every object
+    # (invariance.measures.whole_body) instead of the control points; for hierarchical and the baselines the
+    # distances are then surface to surface, for invariance x runs from the object's centre to the link's point
+    # (invariance.control.whole_body_invariance)
     whole_body: StrictBool = False
     color: Optional[str] = None
 

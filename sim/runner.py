@@ -157,8 +157,21 @@ def _mu_threshold(c: ControllerSpec, model, points, robot, cache: dict, body: Wh
     return c.mu_threshold
 
 
-def _invariance_config(c: ControllerSpec, spec: ExperimentSpec, q0) -> dict:
+def _invariance_config(c: ControllerSpec, spec: ExperimentSpec, q0, model=None, robot=None,
+                       body: WholeBody | None = None) -> dict:
+    """The plain dict of :func:`invariance.control.invariance_config.controller_from_config` for an entry:
+    the experiment's control points and objects, q_ref = q0, dt, and a preparatory ``lam_tar: {factor,
+    samples}`` resolved to factor · sup λ1 per control point (per link with ``body``)."""
     cfg = dict(c.invariance)
+    cons = []
+    for entry in cfg.get("constraints", []):
+        prep = entry.get("preparatory") if isinstance(entry, dict) else None
+        if isinstance(prep, dict) and isinstance(prep.get("lam_tar"), dict):
+            prep = dict(prep, lam_tar=_prep_lam_tar(prep, spec, model, robot, body).tolist())
+            entry = dict(entry, preparatory=prep)
+        cons.append(entry)
+    if cons:
+        cfg["constraints"] = cons
     cfg["points"] = [{"name": p.name, "frame": p.frame, "link": p.link, "offset": list(p.offset)}
                      for p in spec.control_points]
     cfg["n_objects"] = max(1, len(spec.objects))
@@ -169,6 +182,24 @@ def _invariance_config(c: ControllerSpec, spec: ExperimentSpec, q0) -> dict:
     cfg["nominal"] = nominal
     cfg["controller"] = {"dt": spec.dt, **dict(cfg.get("controller", {}))}  # the sampled rule's control period
     return cfg
+
+
+def _prep_lam_tar(prep: dict, spec: ExperimentSpec, model, robot, body: WholeBody | None) -> np.ndarray:
+    """factor · sup λ1 (the preparatory constraint's weight) per control point, or per link with ``body``
+    (:func:`~invariance.measures.whole_body.body_lambda_supremum`); the searches are cached on disk."""
+    if model is None or robot is None:
+        raise ExperimentConfigError("preparatory lam_tar {factor, samples} needs the robot (model=, robot=)")
+    target = LambdaTarget(**prep["lam_tar"])
+    weight = prep.get("weight", "kinematic")
+    lo, hi = robot.lower_limits, robot.upper_limits
+    if body is not None:
+        from invariance.measures.whole_body import body_lambda_supremum
+
+        sup = body_lambda_supremum(body, lo, hi, weight=weight, samples=target.samples)
+    else:
+        pts = [ControlPoint(frame=p.frame, link=p.link, offset=p.offset, name=p.name) for p in spec.control_points]
+        sup = lambda_supremum(ControlPointSet(model, pts), lo, hi, weight=weight, samples=target.samples)
+    return target.factor * np.asarray(sup, float)
 
 
 def _nominal(c: ControllerSpec, q0):
@@ -202,7 +233,7 @@ def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_th
             raise ExperimentConfigError(f"controller {c.label!r}: an invariance controller needs the experiment "
                                         "(spec=)")
         try:
-            return controller_from_config(model, _invariance_config(c, spec, q0))
+            return controller_from_config(model, _invariance_config(c, spec, q0, model, robot, body), body=body)
         except (TypeError, ValueError, KeyError) as exc:
             raise ExperimentConfigError(f"controller {c.label!r}: invariance: {exc}") from None
     if c.type == "preparatory":

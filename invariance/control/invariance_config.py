@@ -17,9 +17,16 @@
     ctl = controller_from_config(model, cfg)      # or constraint_set_from_config(model, cfg)
 
 Danger-field types are the keys of :data:`invariance.constraints.danger_fields.FIELDS`; unknown keys raise
-:class:`~invariance.errors.ConfigurationError` (a ValueError) naming the entry.
+:class:`~invariance.errors.ConfigurationError` (a ValueError) naming the entry. A preparatory ``lam_tar``
+is one number or one per control point (with ``body=``: one per link).
+
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`): ``points`` is not used;
+the set holds the L·K moving points of :mod:`invariance.control.whole_body_invariance`, each constrained
+against its own object (an entry's ``objects`` selects the objects; ``points`` must be absent or "all").
 """
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,26 +36,48 @@ from invariance.constraints.joint_limits import joint_position_limits, joint_vel
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.control.invariance_control import InvarianceController, InvarianceSettings
 from invariance.control.nominal import PDNominal
+from invariance.control.whole_body_invariance import body_pairs, body_points, per_link
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint
+
+if TYPE_CHECKING:  # coal is imported only for whole-body controllers
+    from invariance.measures.whole_body import WholeBody
 
 _SELECT = ("points", "objects", "preparatory", "type")
 
 
-def constraint_set_from_config(model, cfg: dict) -> ConstraintSet:
-    """The :class:`ConstraintSet` of a plain dict (module docstring); unknown types raise ConfigurationError."""
-    pts = [ControlPoint(frame=p.get("frame"), link=p.get("link"), offset=tuple(p.get("offset", (0.0, 0.0, 0.0))),
-                        name=p.get("name", p.get("frame") or f"link{p.get('link')}")) for p in cfg["points"]]
-    cs = ConstraintSet(model, pts, int(cfg.get("n_objects", 1)))
+def constraint_set_from_config(model, cfg: dict, body: WholeBody | None = None) -> ConstraintSet:
+    """The :class:`ConstraintSet` of a plain dict (module docstring; ``body``: whole-body mode); unknown
+    types raise ConfigurationError."""
+    K = int(cfg.get("n_objects", 1))
+    if body is None:
+        pts = [ControlPoint(frame=p.get("frame"), link=p.get("link"), offset=tuple(p.get("offset", (0.0, 0.0, 0.0))),
+                            name=p.get("name", p.get("frame") or f"link{p.get('link')}")) for p in cfg["points"]]
+    else:
+        pts = body_points(body, K)
+    cs = ConstraintSet(model, pts, K)
     for i, c in enumerate(cfg.get("constraints", [])):
         kind = c.get("type")
         args = {k: v for k, v in c.items() if k not in _SELECT}
         try:
             if kind in FIELDS:
                 con = FIELDS[kind](**args)
-                cs.add(con, c.get("points"), c.get("objects"))
+                if body is None:
+                    where = dict(points=c.get("points"), objects=c.get("objects"))
+                else:
+                    if c.get("points") not in (None, "all"):
+                        raise ConfigurationError(f"constraints[{i}] ({kind}): points {c['points']!r} with whole_body: "
+                                                 "every link is protected (leave points out)")
+                    where = dict(pairs=body_pairs(body, K, c.get("objects")))
+                cs.add(con, **where)
                 if c.get("preparatory"):
-                    cs.add(PreparatoryConstraint(con, **c["preparatory"]), c.get("points"), c.get("objects"))
+                    prep = dict(c["preparatory"])
+                    lam = np.asarray(prep.pop("lam_tar", 1.0), float)
+                    pc = PreparatoryConstraint(con, lam_tar=float(lam.max()) if lam.size else 1.0, **prep)
+                    cs.add(pc, **where)
+                    if lam.ndim:  # one value per control point (per link with body): per pair
+                        per_point = _per_point(lam, body, K, len(pts), i)
+                        cs.set_param(pc.name, lam_tar=per_point[cs.entries[-1].points])
             elif kind == "joint_position_limits":
                 cs.add(joint_position_limits(**args))
             elif kind == "joint_velocity_limits":
@@ -61,9 +90,19 @@ def constraint_set_from_config(model, cfg: dict) -> ConstraintSet:
     return cs
 
 
-def controller_from_config(model, cfg: dict, compile: bool = True) -> InvarianceController:
-    """The :class:`InvarianceController` of a plain dict (module docstring), with a PD nominal input."""
-    cs = constraint_set_from_config(model, cfg)
+def _per_point(lam: np.ndarray, body, K: int, P: int, i: int) -> np.ndarray:
+    """λ_tar per control point (P,) from one value per point, or per link with ``body``."""
+    count, what = (P, "control points") if body is None else (len(body.links), "links")
+    if lam.ndim != 1 or lam.size != count:
+        raise ConfigurationError(f"constraints[{i}].preparatory.lam_tar: {lam.size} values for {count} {what}; "
+                                 "give one value or one per " + what[:-1])
+    return lam if body is None else per_link(lam, body, K)
+
+
+def controller_from_config(model, cfg: dict, compile: bool = True, body: WholeBody | None = None) -> InvarianceController:
+    """The :class:`InvarianceController` of a plain dict (module docstring), with a PD nominal input;
+    ``body``: whole-body mode (:mod:`invariance.control.whole_body_invariance`)."""
+    cs = constraint_set_from_config(model, cfg, body)
     ccfg = dict(cfg.get("controller", {}))
     settings = InvarianceSettings(**ccfg)
     ncfg = dict(cfg.get("nominal", {"type": "pd", "q_ref": np.zeros(model.nv)}))
@@ -72,4 +111,4 @@ def controller_from_config(model, cfg: dict, compile: bool = True) -> Invariance
         raise ConfigurationError(f"nominal.type must be 'pd' (or build the controller with a callable), got {kind!r}")
     nominal = PDNominal(np.asarray(ncfg.pop("q_ref"), float), input=settings.input,
                         model=model if settings.input == "torque" else None, **ncfg)
-    return InvarianceController(cs.build(compile=compile), nominal, settings)
+    return InvarianceController(cs.build(compile=compile), nominal, settings, body=body)

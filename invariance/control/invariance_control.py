@@ -109,7 +109,7 @@ import time
 from dataclasses import dataclass
 from enum import Enum
 from math import isfinite
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 from numpy import count_nonzero
@@ -130,6 +130,9 @@ from invariance.control.qp import (
 )
 from invariance.errors import SolverError
 from invariance.objects import ObjectState
+
+if TYPE_CHECKING:  # coal is imported only for whole-body controllers
+    from invariance.measures.whole_body import WholeBody
 
 log = logging.getLogger(__name__)
 CART, PREP = int(ConstraintKind.CARTESIAN), int(ConstraintKind.PREPARATORY)
@@ -229,9 +232,14 @@ class InvarianceController:
     U = clip(-k_brake q̇_last, lb, ub) (mode SENSOR_FAULT); an object at a control point gives
     U = clip(r g/‖g‖, lb, ub), g = Σ J_vᵀ d (M⁻¹ Σ J_vᵀ d for U = τ), d the last finite unit
     direction from the object to the point (mode EMERGENCY); every solver failing gives
-    U = clip(-k_brake q̇, lb, ub) (mode FALLBACK)."""
+    U = clip(-k_brake q̇, lb, ub) (mode FALLBACK).
 
-    def __init__(self, evaluator: ConstraintEvaluator, nominal, settings: InvarianceSettings | None = None):
+    ``body``: whole-body mode (:mod:`invariance.control.whole_body_invariance`): the evaluator's set
+    holds the L·K moving points of :func:`~invariance.control.whole_body_invariance.body_points`,
+    moved every step to each link's witness point of each object before the rows are evaluated."""
+
+    def __init__(self, evaluator: ConstraintEvaluator, nominal, settings: InvarianceSettings | None = None,
+                 body: WholeBody | None = None):
         self.ev = evaluator
         self.nominal = nominal
         self.s = settings or InvarianceSettings()
@@ -280,6 +288,12 @@ class InvarianceController:
         cset = getattr(evaluator, "cset", None)
         self._n_objects = getattr(cset, "n_objects", None)  # the objects the rows use (extra ones are ignored)
         self._last_geometry: tuple | None = None  # (point motion, objects) of the last step without contact
+        self.body = body  # whole-body mode: the points are moved to the witness points every step
+        self._placement = None
+        if body is not None:
+            from invariance.control.whole_body_invariance import WitnessPlacement
+
+            self._placement = WitnessPlacement(body, evaluator, self._n_objects or 1)
 
     # ------------------------------------------------------------------ helpers
     def _clip(self, u):
@@ -344,6 +358,8 @@ class InvarianceController:
         self._dq_last = dq.copy()
         flags: list[str] = []
         try:
+            if self._placement is not None:  # whole-body mode: each link's witness points (coal)
+                self._placement.place(q, objects)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input)
         except Exception as exc:  # noqa: BLE001 - never raise in the loop
             log.warning("constraint evaluation failed: %s", exc)
