@@ -4,8 +4,10 @@ of the same controllers, measured in the same run, interleaved, the fastest of t
 
 Rows: the distance query alone (``WholeBody.evaluate``: link poses, one coal call for every
 (primitive, object) pair, witness points; + ``rows``: ∂d/∂q of every pair), and one ``step`` of the
-velocity damper, the distance CBF and the hierarchical controller (repulsive only, and + dynamic
-PSD) with ``whole_body`` off (fixed points) and on. The objects are within reach of several links,
+velocity damper, the distance CBF, the hierarchical controller (repulsive only, and + dynamic
+PSD) and the invariance controller (ch. 5: danger field (5.4.31) + preparatory constraint (5.3.23)
+per point, OSQP; whole body: per (link, object), invariance.control.whole_body_invariance) with
+``whole_body`` off (fixed points) and on. The objects are within reach of several links,
 so the filters have active rows (and solve their QP) in both modes.
 
 Run: ``python benchmarks/bench_whole_body.py``
@@ -30,6 +32,21 @@ def best(fn, number: int = 300, repeat: int = 7) -> float:
     return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
+INVARIANCE = {"n_objects": 1, "constraints": [
+    {"type": "danger_field", "k1": 0.15, "k2": 0.05, "gamma": 1.0, "eps": 0.001, "threshold": 1.0,
+     "preparatory": {"k": 0.0, "lam_tar": 1.0, "threshold": 0.3}}],
+    "controller": {"solver": "osqp", "socp_radius": 20.0, "accel_lower": -40.0, "accel_upper": 40.0},
+    "nominal": {"q_ref": [0.0, -0.5, 1.5, 0.0, 1.0, 0.0], "kp": 4.0, "kd": 4.0}}
+
+
+def invariance(model, K: int, body, use_preparatory: bool = True):
+    from invariance.control.invariance_config import controller_from_config
+
+    cfg = dict(INVARIANCE, n_objects=K, points=[{"link": p.link, "name": p.name} for p in POINTS])
+    cfg["controller"] = dict(cfg["controller"], use_preparatory=use_preparatory)
+    return controller_from_config(model, cfg, body=body)
+
+
 def controllers(robot, model, K: int):
     vel = robot.velocity_limits
     hp = dict(k_r=0.02, v_danger=2.5, v_emergency=6.0, mu_threshold=0.2, lam_tar=0.3, velocity_limits=vel)
@@ -42,6 +59,8 @@ def controllers(robot, model, K: int):
             model, POINTS, HierarchicalParams(potential=None, **hp), body=body),
         "hierarchical, + dyn PSD": lambda body: HierarchicalController(
             model, POINTS, HierarchicalParams(potential="psd_distance", weight="dynamic", **hp), body=body),
+        "invariance, danger only": lambda body: invariance(model, K, body, False),
+        "invariance, danger + prep": lambda body: invariance(model, K, body),
     }
     return {name: (f(None), f(WholeBody.from_robot(robot, model, K))) for name, f in make.items()}
 
@@ -69,7 +88,10 @@ def main() -> None:
                 t_f.append(best(lambda: fixed.step(q, dq, objs, 0.0), 200, 1))
                 t_w.append(best(lambda: whole.step(q, dq, objs, 0.0), 200, 1))
             f, w = min(t_f), min(t_w)
-            print(f"{name:>26} {K:>2} {f * 1e3:>18.3f} {w * 1e3:>16.3f} {w / f:>6.2f}", flush=True)
+            mode = ""
+            if name.startswith("invariance"):  # what the step did: the modes of the two
+                mode = f"  ({fixed.step(q, dq, objs, 0.0)[1].mode.value} / {whole.step(q, dq, objs, 0.0)[1].mode.value})"
+            print(f"{name:>26} {K:>2} {f * 1e3:>18.3f} {w * 1e3:>16.3f} {w / f:>6.2f}{mode}", flush=True)
 
 
 if __name__ == "__main__":

@@ -23,13 +23,14 @@ The point motion, the manipulability slots, the eigen-rates and each constraint'
 code's size and its compile time do not grow with the number of points and pairs.
 
 Per step: [q, q̇ (, M⁻¹, C)] are written into one input buffer; the *manipulability call* (only
-if there are preparatory constraints) reads its prefix and returns the A of every slot; numpy's
+if there are preparatory constraints) reads its prefix and p_loc and returns the A of every slot; numpy's
 eigh of those; eigenvalues and eigenvectors are written into the same buffer; the *constraint
 call* returns the rows (y_i, A_i, b_i), the λ1-repeated flags of the rows and the point motion.
 The object states, the points' local positions p_loc and the parameters live in the buffer too
 (parameters and p_loc written only when they change: p_loc once for fixed control points, every
 step for the moving points of whole-body mode, :mod:`invariance.control.whole_body_invariance`;
-the same compiled code serves both). Both calls are :class:`~invariance.codegen.compiler.CompiledFunction` (gcc, disk cache).
+the same compiled code serves both). Both calls are :class:`~invariance.codegen.compiler.CompiledFunction`
+(gcc, disk cache).
 """
 from __future__ import annotations
 
@@ -195,7 +196,7 @@ class ConstraintKernel:
                                    [Jv_all[:, pts], Jdv_all[:, pts]] + (extra if wt == "dynamic" else []))
             for k, i in enumerate(group):
                 A_cols[i], Ad_cols[i] = A_w[:, k], Ad_w[:, k]
-        # manipulability call: reads only the prefix (q, q̇, M⁻¹, C) of the shared buffer
+        # manipulability call: reads the prefix (q, q̇, M⁻¹, C) and p_loc of the shared buffer
         fA = ca.Function("manip_slots", [z], [ca.vec(ca.horzcat(*A_cols))]) if S else None  # A symmetric
         la, lb = seg["lam"]
         ua, ub = seg["U"]

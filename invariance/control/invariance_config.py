@@ -99,7 +99,8 @@ def _per_point(lam: np.ndarray, body, K: int, P: int, i: int) -> np.ndarray:
     return lam if body is None else per_link(lam, body, K)
 
 
-def controller_from_config(model, cfg: dict, compile: bool = True, body: WholeBody | None = None) -> InvarianceController:
+def controller_from_config(model, cfg: dict, compile: bool = True,
+                           body: WholeBody | None = None) -> InvarianceController:
     """The :class:`InvarianceController` of a plain dict (module docstring), with a PD nominal input;
     ``body``: whole-body mode (:mod:`invariance.control.whole_body_invariance`)."""
     cs = constraint_set_from_config(model, cfg, body)

@@ -82,3 +82,73 @@ def test_a_forearm_run_whole_body():
     assert not m["collision"] and 0.03 < m["min_distance"] < 0.3
     a = res.recorders["velocity damper"].arrays()
     assert "cp_distance_link6" in a and np.nanmin(a["cp_distance_link6"]) > 0.03
+
+
+INV = ("{label: %s, type: invariance, whole_body: %s, invariance: {constraints: [{type: danger_field, k1: 0.15, "
+       "k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0, preparatory: {k: 0.0, lam_tar: %s, threshold: 0.3}}], "
+       "controller: {solver: osqp, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0, use_preparatory: %s}, "
+       "nominal: {q_ref: q0, kp: 4.0, kd: 4.0}}}")
+
+
+def _invariance(prep: str = "false", lam: str = "1.0") -> str:
+    """The invariance controller of the shipped indy7_invariance_* experiments on the control points
+    and on the whole body, side by side."""
+    return f"controllers=[{INV % ('fixed', 'false', lam, prep)}, {INV % ('whole', 'true', lam, prep)}]"
+
+
+def test_whole_body_invariance_avoids_where_the_points_are_blind_fast():
+    """indy7_baselines' ball (toward cp5 along its singular direction; it reaches link 6 first) at
+    1.5 m/s, 0.45 s, the danger field (5.4.31) alone: it collides with the arm from the control
+    points cp2, cp3, cp5 and stays off with whole_body (a point per link at its closest point)."""
+    m = _run(["duration=0.45", "objects.0.trajectory.speed=1.5", _invariance()])
+    assert m["fixed"]["collision"] and m["fixed"]["min_distance"] < -0.03
+    assert not m["whole"]["collision"] and m["whole"]["min_distance"] > 0.05
+
+
+@pytest.mark.slow
+def test_whole_body_invariance_avoids_where_the_points_are_blind():
+    """The same at the shipped 0.3 m/s for the whole 3 s, without and with the preparatory constraint
+    (λ_tar = 1.2 sup λ1 per link): the fixed points let the ball reach the arm (the danger field alone
+    collides), whole body keeps it off in both."""
+    alone = _run([_invariance()])
+    prep = _run([_invariance("true", "{factor: 1.2, samples: 200}")])
+    assert alone["fixed"]["collision"] and alone["fixed"]["min_distance"] < -0.03
+    for m in (alone["whole"], prep["whole"]):
+        assert not m["collision"] and m["min_distance"] > 0.05
+    assert prep["whole"]["min_distance"] >= prep["fixed"]["min_distance"]
+
+
+def test_whole_body_invariance_in_the_schema(monkeypatch):
+    """whole_body: true is accepted for type invariance; a preparatory lam_tar {factor, samples}
+    resolves to factor · sup λ1 per link (whole body: body_lambda_supremum) or per control point
+    (lambda_supremum), with the preparatory constraint's weight (the searches stubbed here: they are
+    tested in tests/invariance); points with whole_body fail naming the controller."""
+    import invariance.measures.whole_body as wb
+    import sim.runner as runner
+    from modules import assemble
+
+    calls = []
+
+    def stub(what):
+        def sup(obj, lo, hi, weight, samples):
+            calls.append((what, weight, samples))
+            return np.arange(1.0, 1.0 + (len(obj.links) if what == "body" else len(obj)))
+        return sup
+
+    monkeypatch.setattr(wb, "body_lambda_supremum", stub("body"))
+    monkeypatch.setattr(runner, "lambda_supremum", stub("points"))
+    spec, _ = load_experiment(BASELINES, ["duration=0.01", _invariance("true", "{factor: 1.5, samples: 50}")])
+    fixed, whole = spec.controller_specs()
+    assert whole.whole_body and whole.type == "invariance" and not fixed.whole_body
+    robot = assemble("indy7")
+    model = robot.to_pinocchio()
+    body = runner.whole_body(whole, model, robot, spec)
+    cfg = runner._invariance_config(whole, spec, np.zeros(6), model, robot, body)
+    assert cfg["constraints"][0]["preparatory"]["lam_tar"] == list(1.5 * np.arange(1.0, 1.0 + len(body.links)))
+    cfg = runner._invariance_config(fixed, spec, np.zeros(6), model, robot, None)
+    assert cfg["constraints"][0]["preparatory"]["lam_tar"] == [1.5, 3.0, 4.5]  # cp2, cp3, cp5
+    assert calls == [("body", "kinematic", 50), ("points", "kinematic", 50)]
+    bad = INV % ("whole", "true", "1.0", "false")
+    bad = bad.replace("{type: danger_field,", "{type: danger_field, points: [cp5],")
+    with pytest.raises(ExperimentConfigError, match=r"controller 'whole'.*points \['cp5'\] with whole_body"):
+        Experiment.load("indy7_baselines", ["duration=0.01", f"controllers=[{bad}]"]).run()
