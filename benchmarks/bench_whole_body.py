@@ -90,7 +90,8 @@ def main() -> None:
             f, w = min(t_f), min(t_w)
             mode = ""
             if name.startswith("invariance"):  # what the step did: the modes of the two
-                mode = f"  ({fixed.step(q, dq, objs, 0.0)[1].mode.value} / {whole.step(q, dq, objs, 0.0)[1].mode.value})"
+                modes = [c.step(q, dq, objs, 0.0)[1].mode.value for c in (fixed, whole)]
+                mode = f"  ({modes[0]} / {modes[1]})"
             print(f"{name:>26} {K:>2} {f * 1e3:>18.3f} {w * 1e3:>16.3f} {w / f:>6.2f}{mode}", flush=True)
 
 

@@ -56,6 +56,13 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
    QP solved once more (flag ``rows_added``).
 
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
+``whole_body: true``): before 1., the L·K moving points of the evaluator's set (one per link and
+object) are moved to coal's witness points p_lk (:mod:`invariance.control.whole_body_invariance`:
+the rows are those of the material point at p_lk, the danger field on x = p_lk - x_obj with the
+object's centre as for fixed points); everything after is unchanged, the rows being (link, object)
+pairs instead of (control point, object) pairs.
+
 Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,) raise
 :class:`~invariance.errors.InputShapeError`. Everything else never raises and never returns NaN;
 :class:`InvarianceInfo` says what happened:

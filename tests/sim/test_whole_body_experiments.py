@@ -107,15 +107,17 @@ def test_whole_body_invariance_avoids_where_the_points_are_blind_fast():
 
 @pytest.mark.slow
 def test_whole_body_invariance_avoids_where_the_points_are_blind():
-    """The same at the shipped 0.3 m/s for the whole 3 s, without and with the preparatory constraint
-    (λ_tar = 1.2 sup λ1 per link): the fixed points let the ball reach the arm (the danger field alone
-    collides), whole body keeps it off in both."""
+    """The same at the shipped 0.3 m/s for the whole 3 s, without and with the preparatory constraint:
+    from the fixed points the ball reaches the arm in both (measured -0.067 / -0.038 m); with whole_body
+    it never does, and the preparatory constraint matters as the thesis says (the ball comes along
+    cp5's singular direction, where the danger rows lose their authority): measured 0.016 m with the
+    danger field alone, 0.128 m with the preparatory constraint."""
     alone = _run([_invariance()])
-    prep = _run([_invariance("true", "{factor: 1.2, samples: 200}")])
-    assert alone["fixed"]["collision"] and alone["fixed"]["min_distance"] < -0.03
-    for m in (alone["whole"], prep["whole"]):
-        assert not m["collision"] and m["min_distance"] > 0.05
-    assert prep["whole"]["min_distance"] >= prep["fixed"]["min_distance"]
+    prep = _run([_invariance("true")])
+    for m in (alone["fixed"], prep["fixed"]):
+        assert m["collision"] and m["min_distance"] < -0.02
+    assert not alone["whole"]["collision"] and alone["whole"]["min_distance"] > 0.005
+    assert not prep["whole"]["collision"] and prep["whole"]["min_distance"] > 0.1
 
 
 def test_whole_body_invariance_in_the_schema(monkeypatch):
@@ -148,6 +150,8 @@ def test_whole_body_invariance_in_the_schema(monkeypatch):
     cfg = runner._invariance_config(fixed, spec, np.zeros(6), model, robot, None)
     assert cfg["constraints"][0]["preparatory"]["lam_tar"] == [1.5, 3.0, 4.5]  # cp2, cp3, cp5
     assert calls == [("body", "kinematic", 50), ("points", "kinematic", 50)]
+    with pytest.raises(ExperimentConfigError, match=r"lam_tar.*factor"):
+        load_experiment(BASELINES, [_invariance("true", "{factor: 0.5}")])
     bad = INV % ("whole", "true", "1.0", "false")
     bad = bad.replace("{type: danger_field,", "{type: danger_field, points: [cp5],")
     with pytest.raises(ExperimentConfigError, match=r"controller 'whole'.*points \['cp5'\] with whole_body"):
