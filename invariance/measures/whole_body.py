@@ -157,8 +157,8 @@ class WholeBody:
     def local(self, links: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Points (M, 3) of body links ``links`` (M,) (indices into :attr:`links`) in the frames of their
         Pinocchio joints, at the configuration of the last :meth:`evaluate`."""
-        H = np.array([self.data.oMi[int(self.links[i])].homogeneous for i in links])
-        return np.einsum("mji,mj->mi", H[:, :3, :3], points - H[:, :3, 3])
+        oMi, joints = self.data.oMi, self.links
+        return np.array([oMi[int(joints[i])].actInv(p) for i, p in zip(links, points)]).reshape(-1, 3)  # Rᵀ(p - t)
 
     def extreme_points(self) -> tuple[np.ndarray, np.ndarray]:
         """(body link index (M,), point (M, 3) in the frame of the link's Pinocchio joint) of the extreme
