@@ -60,6 +60,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint
 from invariance.objects import ObjectState
 
@@ -98,7 +99,7 @@ class WitnessPlacement:
         self.K = max(1, int(n_objects))
         L = len(body.links)
         if len(evaluator.cset.points) != L * self.K:
-            raise ValueError(f"whole-body invariance: the constraint set has {len(evaluator.cset.points)} points, "
+            raise ConfigurationError(f"whole-body invariance: the constraint set has {len(evaluator.cset.points)} points, "
                              f"the body {L} links x {self.K} objects")
         self._link_index = np.repeat(np.arange(L), self.K)  # (P,) body link of each point
         self.local = np.array(evaluator.motion.cps.local_positions)  # (P, 3), the last placement

@@ -273,3 +273,25 @@ def test_config_whole_body(indy):
     bad["constraints"][0]["points"] = [0]
     with pytest.raises(ConfigurationError, match="points .* with whole_body"):
         constraint_set_from_config(model, bad, body=body)
+
+
+def test_placement_with_missing_objects(indy):
+    """No objects: the points stay; one of two objects: only that object's points move (the other
+    object's rows then see it far away); a set of another size is refused."""
+    robot, model, body = indy
+    ev = _set(model, body).build()
+    pl = WitnessPlacement(body, ev, 2)
+    rng = np.random.default_rng(8)
+    q = robot.random_configuration(rng)
+    ob = _objects(model, body, q, rng)
+    before = pl.local.copy()
+    pl.place(q, [])
+    assert np.array_equal(pl.local, before)
+    pl.place(q, ob[:1])
+    moved = pl.local.reshape(len(body), 2, 3)
+    witness = body.evaluate(q, ob[:1]).robot_points[:, 0]
+    np.testing.assert_allclose(moved[:, 0], body.local(np.arange(len(body)), witness))
+    np.testing.assert_array_equal(moved[:, 1], before.reshape(len(body), 2, 3)[:, 1])
+    np.testing.assert_array_equal(ev.motion.cps.local_positions, pl.local)
+    with pytest.raises(ConfigurationError, match="12 points, the body 6 links x 3 objects"):
+        WitnessPlacement(body, ev, 3)
