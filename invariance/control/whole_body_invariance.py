@@ -98,10 +98,10 @@ class WitnessPlacement:
         self.body, self.ev = body, evaluator
         self.K = max(1, int(n_objects))
         L = len(body.links)
-        if len(evaluator.cset.points) != L * self.K:
-            raise ConfigurationError(f"whole-body invariance: the constraint set has {len(evaluator.cset.points)} points, "
-                             f"the body {L} links x {self.K} objects")
-        self._link_index = np.repeat(np.arange(L), self.K)  # (P,) body link of each point
+        P = len(evaluator.cset.points)
+        if P != L * self.K:
+            raise ConfigurationError(f"whole-body invariance: the constraint set has {P} points, "
+                                     f"the body {L} links x {self.K} objects")
         self.local = np.array(evaluator.motion.cps.local_positions)  # (P, 3), the last placement
         self.witnesses: Witnesses | None = None  # of the last step with objects
 
