@@ -71,7 +71,7 @@ if TYPE_CHECKING:  # coal is imported only for whole-body controllers
 
 def body_points(body: WholeBody, n_objects: int) -> list[ControlPoint]:
     """The P = L·K moving control points of ``body`` (module docstring): point l·K + k on link l, named
-    ``link{j}`` (one object) or ``link{j}_o{k}``, placed at the joint's origin until the first step."""
+    ``link{j}`` (one object) or ``link{j}_o{k}``, at the origin of frame ``link{j}`` until the first step."""
     K = max(1, int(n_objects))
     return [ControlPoint(link=int(j), name=name if K == 1 else f"{name}_o{k}")
             for j, name in zip(body.links, body.names) for k in range(K)]
@@ -102,6 +102,10 @@ class WitnessPlacement:
         if P != L * self.K:
             raise ConfigurationError(f"whole-body invariance: the constraint set has {P} points, "
                                      f"the body {L} links x {self.K} objects")
+        parents = evaluator.motion.cps.parent_joint
+        if not np.array_equal(parents, np.repeat(body.links, self.K)):  # local positions are in these frames
+            raise ConfigurationError(f"whole-body invariance: the points' parent joints {parents.tolist()} are not "
+                                     f"the body's links {body.links.tolist()} (body_points)")
         self.local = np.array(evaluator.motion.cps.local_positions)  # (P, 3), the last placement
         self.witnesses: Witnesses | None = None  # of the last step with objects
 
