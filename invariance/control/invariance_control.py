@@ -64,6 +64,13 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
    QP solved once more (flag ``rows_added``).
 
+Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
+``whole_body: true``): before 1., the L·K moving points of the evaluator's set (one per link and
+object) are moved to coal's witness points p_lk (:mod:`invariance.control.whole_body_invariance`:
+the rows are those of the material point at p_lk, the danger field on x = p_lk - x_obj with the
+object's centre as for fixed points); everything after is unchanged, the rows being (link, object)
+pairs instead of (control point, object) pairs.
+
 Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,) raise
 :class:`~invariance.errors.InputShapeError`. Everything else never raises and never returns NaN;
 :class:`InvarianceInfo` says what happened:
@@ -117,7 +124,7 @@ import time
 from dataclasses import dataclass
 from enum import Enum
 from math import isfinite
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 from numpy import count_nonzero
@@ -138,6 +145,9 @@ from invariance.control.qp import (
 )
 from invariance.errors import SolverError
 from invariance.objects import ObjectState
+
+if TYPE_CHECKING:  # coal is imported only for whole-body controllers
+    from invariance.measures.whole_body import WholeBody
 
 log = logging.getLogger(__name__)
 CART, PREP = int(ConstraintKind.CARTESIAN), int(ConstraintKind.PREPARATORY)
@@ -237,9 +247,14 @@ class InvarianceController:
     U = clip(-k_brake q̇_last, lb, ub) (mode SENSOR_FAULT); an object at a control point gives
     U = clip(r g/‖g‖, lb, ub), g = Σ J_vᵀ d (M⁻¹ Σ J_vᵀ d for U = τ), d the last finite unit
     direction from the object to the point (mode EMERGENCY); every solver failing gives
-    U = clip(-k_brake q̇, lb, ub) (mode FALLBACK)."""
+    U = clip(-k_brake q̇, lb, ub) (mode FALLBACK).
 
-    def __init__(self, evaluator: ConstraintEvaluator, nominal, settings: InvarianceSettings | None = None):
+    ``body``: whole-body mode (:mod:`invariance.control.whole_body_invariance`): the evaluator's set
+    holds the L·K moving points of :func:`~invariance.control.whole_body_invariance.body_points`,
+    moved every step to each link's witness point of each object before the rows are evaluated."""
+
+    def __init__(self, evaluator: ConstraintEvaluator, nominal, settings: InvarianceSettings | None = None,
+                 body: WholeBody | None = None):
         self.ev = evaluator
         self.nominal = nominal
         self.s = settings or InvarianceSettings()
@@ -288,6 +303,12 @@ class InvarianceController:
         cset = getattr(evaluator, "cset", None)
         self._n_objects = getattr(cset, "n_objects", None)  # the objects the rows use (extra ones are ignored)
         self._last_geometry: tuple | None = None  # (point motion, objects) of the last step without contact
+        self.body = body  # whole-body mode: the points are moved to the witness points every step
+        self._placement = None
+        if body is not None:
+            from invariance.control.whole_body_invariance import WitnessPlacement
+
+            self._placement = WitnessPlacement(body, evaluator, self._n_objects or 1)
 
     # ------------------------------------------------------------------ helpers
     def _clip(self, u):
@@ -352,6 +373,8 @@ class InvarianceController:
         self._dq_last = dq.copy()
         flags: list[str] = []
         try:
+            if self._placement is not None:  # whole-body mode: each link's witness points (coal)
+                self._placement.place(q, objects)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input)
         except Exception as exc:  # noqa: BLE001 - never raise in the loop
             log.warning("constraint evaluation failed: %s", exc)

@@ -82,3 +82,77 @@ def test_a_forearm_run_whole_body():
     assert not m["collision"] and 0.03 < m["min_distance"] < 0.3
     a = res.recorders["velocity damper"].arrays()
     assert "cp_distance_link6" in a and np.nanmin(a["cp_distance_link6"]) > 0.03
+
+
+INV = ("{label: %s, type: invariance, whole_body: %s, invariance: {constraints: [{type: danger_field, k1: 0.15, "
+       "k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0, preparatory: {k: 0.0, lam_tar: %s, threshold: 0.3}}], "
+       "controller: {solver: osqp, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0, use_preparatory: %s}, "
+       "nominal: {q_ref: q0, kp: 4.0, kd: 4.0}}}")
+
+
+def _invariance(prep: str = "false", lam: str = "1.0") -> str:
+    """The invariance controller of the shipped indy7_invariance_* experiments on the control points
+    and on the whole body, side by side."""
+    return f"controllers=[{INV % ('fixed', 'false', lam, prep)}, {INV % ('whole', 'true', lam, prep)}]"
+
+
+def test_whole_body_invariance_avoids_where_the_points_are_blind_fast():
+    """indy7_baselines' ball (toward cp5 along its singular direction; it reaches link 6 first) at
+    1.5 m/s, 0.45 s, the danger field (5.4.31) alone: it collides with the arm from the control
+    points cp2, cp3, cp5 and stays off with whole_body (a point per link at its closest point)."""
+    m = _run(["duration=0.45", "objects.0.trajectory.speed=1.5", _invariance()])
+    assert m["fixed"]["collision"] and m["fixed"]["min_distance"] < -0.03
+    assert not m["whole"]["collision"] and m["whole"]["min_distance"] > 0.05
+
+
+@pytest.mark.slow
+def test_whole_body_invariance_avoids_where_the_points_are_blind():
+    """The same at the shipped 0.3 m/s for the whole 3 s, without and with the preparatory constraint:
+    from the fixed points the ball reaches the arm in both (measured -0.067 / -0.038 m); with whole_body
+    it never does, and the preparatory constraint matters as the thesis says (the ball comes along
+    cp5's singular direction, where the danger rows lose their authority): measured 0.016 m with the
+    danger field alone, 0.128 m with the preparatory constraint."""
+    alone = _run([_invariance()])
+    prep = _run([_invariance("true")])
+    for m in (alone["fixed"], prep["fixed"]):
+        assert m["collision"] and m["min_distance"] < -0.02
+    assert not alone["whole"]["collision"] and alone["whole"]["min_distance"] > 0.005
+    assert not prep["whole"]["collision"] and prep["whole"]["min_distance"] > 0.1
+
+
+def test_whole_body_invariance_in_the_schema(monkeypatch):
+    """whole_body: true is accepted for type invariance; a preparatory lam_tar {factor, samples}
+    resolves to factor · sup λ1 per link (whole body: body_lambda_supremum) or per control point
+    (lambda_supremum), with the preparatory constraint's weight (the searches stubbed here: they are
+    tested in tests/invariance); points with whole_body fail naming the controller."""
+    import invariance.measures.whole_body as wb
+    import sim.runner as runner
+    from modules import assemble
+
+    calls = []
+
+    def stub(what):
+        def sup(obj, lo, hi, weight, samples):
+            calls.append((what, weight, samples))
+            return np.arange(1.0, 1.0 + (len(obj.links) if what == "body" else len(obj)))
+        return sup
+
+    monkeypatch.setattr(wb, "body_lambda_supremum", stub("body"))
+    monkeypatch.setattr(runner, "lambda_supremum", stub("points"))
+    spec, _ = load_experiment(BASELINES, ["duration=0.01", _invariance("true", "{factor: 1.5, samples: 50}")])
+    fixed, whole = spec.controller_specs()
+    assert whole.whole_body and whole.type == "invariance" and not fixed.whole_body
+    robot = assemble("indy7")
+    model = robot.to_pinocchio()
+    body = runner.whole_body(whole, model, robot, spec)
+    cfg = runner._invariance_config(whole, spec, np.zeros(6), model, robot, body)
+    assert cfg["constraints"][0]["preparatory"]["lam_tar"] == list(1.5 * np.arange(1.0, 1.0 + len(body.links)))
+    cfg = runner._invariance_config(fixed, spec, np.zeros(6), model, robot, None)
+    assert cfg["constraints"][0]["preparatory"]["lam_tar"] == [1.5, 3.0, 4.5]  # cp2, cp3, cp5
+    assert calls == [("body", "kinematic", 50), ("points", "kinematic", 50)]
+    with pytest.raises(ExperimentConfigError, match=r"lam_tar.*factor"):
+        load_experiment(BASELINES, [_invariance("true", "{factor: 0.5}")])
+    bad = INV % ("whole", "true", "1.0", "false")
+    bad = bad.replace("{type: danger_field,", "{type: danger_field, points: [cp5],")
+    with pytest.raises(ExperimentConfigError, match=r"controller 'whole'.*points \['cp5'\] with whole_body"):
+        Experiment.load("indy7_baselines", ["duration=0.01", f"controllers=[{bad}]"]).run()
