@@ -293,6 +293,7 @@ class InvarianceSettingsSpec(_Open):
     socp_keep_repulsive: StrictBool = True
     socp_radius: PositiveGain = 10.0
     prep_violation_tol: Gain = 0.05
+    prep_horizon: Union[Literal["auto"], Gain] = "auto"
     zero_row_tol: Annotated[Finite, Ge(0), Le(1.0)] = 1e-9
     brake_gain: Gain = 10.0
     input: Literal["acceleration", "torque"] = "acceleration"

@@ -10,8 +10,18 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
 
        I = {i : y_i + T ẏ_i(U_nom) ≥ 0}      (U_nom would leave the set within one step)
 
-   A preparatory row is considered while the repulsive row of the same point and object is in I
-   (section 5.3.3), or while it is in recovery (4.).
+   A preparatory row is considered while the repulsive row r of the same point and object is in I
+   (section 5.3.3), or would be within the horizon H (the preparatory takeover),
+
+       y_r + H max(ẏ_r(U_nom), 0) ≥ 0,
+
+   or while it is in recovery (4.). The recovery needs time: reorienting the ellipsoid of a point
+   whose repulsive row has no authority (A_r ≈ 0 along a singular direction) means turning joints
+   by up to π/2 at the acceleration bounds, so waiting for r to enter I (one step ahead) starts it
+   too late for a fast object. ``prep_horizon`` (default ``"auto"``) H = √(π / a_min), a_min the
+   smallest acceleration bound min_j min(-lb_j, ub_j): ½ a_min H² = π/2, the time a joint needs to
+   turn by π/2 from rest (0.28 s at 40 rad/s²; H = 0 without finite bounds or for U = τ, and
+   ``prep_horizon: 0`` gives the thesis's rule, in I only).
 3. Rates (the sampled-data rule). Each enforced row gets ẏ_i = A_i U - b_i ≤ c_i with
 
        c_i = max(-y_i / T,  ẏ_min,i),   ẏ_min,i = min_{lb ≤ U ≤ ub} A_i U - b_i
@@ -169,6 +179,10 @@ class InvarianceSettings:
     # recovery label hysteresis: a considered preparatory row enters recovery (mode DANGEROUS_INITIAL)
     # when y_p > tol and leaves it when y_p ≤ 0 (the input law itself is continuous, module docstring)
     prep_violation_tol: float = 0.05
+    # look-ahead [s] of the preparatory takeover (module docstring, 2.): "auto" = √(π / a_min), the time
+    # to turn a joint by π/2 from rest at the smallest acceleration bound (0 without bounds or for
+    # U = τ); 0: a preparatory row is considered only while its repulsive row is in I (section 5.3.3)
+    prep_horizon: float | str = "auto"
     zero_row_tol: float = 1e-9
     brake_gain: float = 10.0
     dt: float | None = 1e-3  # the control period [s] of the sampled rule; None: (5.2.13)/(5.2.15) as printed
@@ -246,6 +260,7 @@ class InvarianceController:
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
         self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
         self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
+        self.prep_horizon = prep_horizon(self.s, self.lb, self.ub)
         if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
             raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
         self._masks = None
@@ -511,7 +526,15 @@ class InvarianceController:
             active &= use
         rec = self._recovering
         rec_on = bool(count_nonzero(rec))
-        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone)):
+        soon = None  # repulsive rows U_nom would push out within the preparatory horizon
+        H = self.prep_horizon
+        if prep_on and H > 0.0:
+            soon = is_cart & (y + H * np.maximum(ydot, 0.0) >= 0)
+            if use is not None:
+                soon &= use
+            if not count_nonzero(soon):
+                soon = None
+        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone or soon is not None)):
             # no row enforced and none considered (a preparatory row needs its repulsive row in I,
             # or a recovery): U = U_nom (5.2.12), as the full path below gives it
             if rec_on:
@@ -521,7 +544,8 @@ class InvarianceController:
         prow = -1
         if prep_on:
             prep = is_prep if use is None else use & is_prep
-            considered = prep & (p_none | active[p_idx] & p_has)
+            reach = active if soon is None else active | soon
+            considered = prep & (p_none | reach[p_idx] & p_has)
             near = None
             if rec_on:  # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach
                 near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
@@ -643,7 +667,11 @@ class InvarianceController:
         rec = self._recovering
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
-            considered = prep & (p_none | active[p_idx] & p_has)
+            # the preparatory takeover: the repulsive row is in I or U_nom would push it out within
+            # the horizon H (y_r + H max(ẏ_r(U_nom), 0) ≥ 0; H = 0: in I only, section 5.3.3)
+            reach = active | (is_cart & (y + self.prep_horizon * np.maximum(ydot, 0.0) >= 0)
+                              & (True if use is None else use)) if self.prep_horizon > 0.0 else active
+            considered = prep & (p_none | reach[p_idx] & p_has)
             # the rows some admissible input could push out within one step
             near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
             # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
@@ -807,3 +835,28 @@ class InvarianceController:
         if ok and G is not None and len(G):
             ok = bool(np.all(G @ u - h <= tol))
         return ok
+
+
+def prep_horizon(settings: InvarianceSettings, lb: np.ndarray, ub: np.ndarray) -> float:
+    """The look-ahead H [s] of the preparatory takeover (module docstring, 2.) from ``settings.prep_horizon``.
+
+    A number: that many seconds (≥ 0, finite). ``"auto"``: H = √(π / a_min), a_min = min_j min(-lb_j, ub_j)
+    the smallest acceleration every joint has in both directions, the time a joint needs to turn by
+    π/2 from rest (½ a_min H² = π/2; π/2 is the largest angle between u1 and u_tar that h_p (5.3.23)
+    measures; a joint without finite bounds does not count); 0 (the thesis's rule) when no joint has
+    finite bounds (the recovery is then not limited by them), when a joint cannot accelerate both ways
+    (a_min ≤ 0) or when the input is a torque (the bounds are no accelerations). Anything else raises
+    :class:`~invariance.errors.SolverError`."""
+    h = settings.prep_horizon
+    if isinstance(h, str):
+        if h != "auto":
+            raise SolverError(f"prep_horizon must be 'auto' or a non-negative number of seconds, got {h!r}")
+        if settings.input == "torque":
+            return 0.0
+        a = float(np.min(np.minimum(-np.asarray(lb, float), np.asarray(ub, float)), initial=np.inf))
+        if not (np.isfinite(a) and a > 0.0):
+            return 0.0
+        return float(np.sqrt(np.pi / a))
+    if isinstance(h, bool) or not isinstance(h, (int, float)) or not (np.isfinite(h) and h >= 0.0):
+        raise SolverError(f"prep_horizon must be 'auto' or a non-negative number of seconds, got {h!r}")
+    return float(h)

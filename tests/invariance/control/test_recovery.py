@@ -141,3 +141,54 @@ def test_random_safe_starts_100():
     assert s["left"] == s["left_bound_limited"] <= 1, s
     assert max(r.excess_r for r in res if not r.bound_limited) < 1e-3, s
     assert s["switches_max"] <= 200, s
+
+
+def _approaching():
+    # the object will reach the repulsive row in 0.05 s (y_r = -0.05, ẏ_r = 1 whatever U: A_r = 0, no
+    # authority, the singular direction); h_p is violated (y_p = 0.5) and U lowers it (A_p = (1, 1))
+    return Rows([-0.05, 0.5], [[0.0, 0.0], [1.0, 1.0]], [-1.0, 0.0])
+
+
+def test_prep_horizon_auto_is_the_quarter_turn_time():
+    """H = √(π / a_min): ½ a_min H² = π/2 (0.28 s at 40 rad/s²); 0 without finite bounds or for U = τ."""
+    ev = _approaching()
+    assert _ctl(ev, [0.0, 0.0]).prep_horizon == pytest.approx(np.sqrt(np.pi / 10.0))
+    s = InvarianceSettings(accel_lower=[-40.0, -80.0], accel_upper=[60.0, 40.0], dt=DT)
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), s).prep_horizon == pytest.approx(0.2802495)
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), InvarianceSettings(dt=DT)).prep_horizon == 0.0
+    s = InvarianceSettings(accel_lower=-40.0, accel_upper=40.0, input="torque", dt=DT)
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), s).prep_horizon == 0.0
+    assert _ctl(ev, [0.0, 0.0], prep_horizon=0.1).prep_horizon == 0.1
+    s = InvarianceSettings(accel_lower=0.0, accel_upper=40.0, dt=DT)  # a joint that cannot brake: no takeover
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), s).prep_horizon == 0.0
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), "soon", True])
+def test_prep_horizon_refuses_bad_values(bad):
+    from invariance.errors import SolverError
+
+    with pytest.raises(SolverError, match="prep_horizon"):
+        _ctl(_approaching(), [0.0, 0.0], prep_horizon=bad)
+
+
+@pytest.mark.parametrize("reference", [False, True])
+def test_preparatory_takeover_starts_before_the_repulsive_row_is_entered(reference):
+    """Issue 13: waiting for the repulsive row to enter I (one step ahead) starts the recovery too late
+    for a fast object along a singular direction (approach scenarios 103, 132, 230). With the horizon
+    the preparatory row is restored while the object is still 0.05 s away; prep_horizon 0 is the
+    thesis's rule: nominal until the repulsive row is in I."""
+    ev = _approaching()
+    ctl = _ctl(ev, [0.0, 0.0])  # auto: H = 0.56 s at 10 rad/s²
+    ctl.use_reference = reference
+    u, info = ctl.step(np.zeros(2), np.zeros(2))
+    assert info.mode == Mode.DANGEROUS_INITIAL and info.prep_row == 1
+    assert (ev.A @ u - ev.b)[1] < -1.0  # h_p falls
+    ctl = _ctl(ev, [0.0, 0.0], prep_horizon=0.0)
+    ctl.use_reference = reference
+    u, info = ctl.step(np.zeros(2), np.zeros(2))
+    assert info.mode == Mode.NOMINAL and np.all(u == 0.0)
+    # beyond the horizon (the object 1 s away at this rate): nominal as well
+    ev.y[0] = -1.0
+    ctl = _ctl(ev, [0.0, 0.0])
+    ctl.use_reference = reference
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
