@@ -15,6 +15,8 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
 
        y_r + H max(ẏ_r(U_nom), 0) ≥ 0,
 
+   and stays so while y_p > 0 and y_r + 2H max(ẏ_r(U_nom), 0) ≥ 0 (a latch: the recovery's own
+   motion lowers ẏ_r, which would switch the row off and on every few steps),
    or while it is in recovery (4.). The recovery needs time: reorienting the ellipsoid of a point
    whose repulsive row has no authority (A_r ≈ 0 along a singular direction) means turning joints
    by up to π/2 at the acceleration bounds, so waiting for r to enter I (one step ahead) starts it
@@ -261,6 +263,7 @@ class InvarianceController:
         self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
         self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
         self.prep_horizon = prep_horizon(self.s, self.lb, self.ub)
+        self._takeover = np.zeros(evaluator.m, bool)  # preparatory rows taken over early (latch, module docstring)
         if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
             raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
         self._masks = None
@@ -526,15 +529,9 @@ class InvarianceController:
             active &= use
         rec = self._recovering
         rec_on = bool(count_nonzero(rec))
-        soon = None  # repulsive rows U_nom would push out within the preparatory horizon
-        H = self.prep_horizon
-        if prep_on and H > 0.0:
-            soon = is_cart & (y + H * np.maximum(ydot, 0.0) >= 0)
-            if use is not None:
-                soon &= use
-            if not count_nonzero(soon):
-                soon = None
-        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone or soon is not None)):
+        tk_on = prep_on and self.prep_horizon > 0.0 and self._update_takeover(y, ydot, is_cart, is_prep, p_idx,
+                                                                               p_has, use)
+        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone or tk_on)):
             # no row enforced and none considered (a preparatory row needs its repulsive row in I,
             # or a recovery): U = U_nom (5.2.12), as the full path below gives it
             if rec_on:
@@ -544,8 +541,9 @@ class InvarianceController:
         prow = -1
         if prep_on:
             prep = is_prep if use is None else use & is_prep
-            reach = active if soon is None else active | soon
-            considered = prep & (p_none | reach[p_idx] & p_has)
+            considered = prep & (p_none | active[p_idx] & p_has)
+            if tk_on:
+                considered |= self._takeover
             near = None
             if rec_on:  # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach
                 near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
@@ -576,6 +574,8 @@ class InvarianceController:
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
         elif rec_on:
             rec[:] = False
+        if not prep_on and self._takeover.any():
+            self._takeover[:] = False
         idx = active.nonzero()[0]
         mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:
@@ -667,11 +667,10 @@ class InvarianceController:
         rec = self._recovering
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
-            # the preparatory takeover: the repulsive row is in I or U_nom would push it out within
-            # the horizon H (y_r + H max(ẏ_r(U_nom), 0) ≥ 0; H = 0: in I only, section 5.3.3)
-            reach = active | (is_cart & (y + self.prep_horizon * np.maximum(ydot, 0.0) >= 0)
-                              & (True if use is None else use)) if self.prep_horizon > 0.0 else active
-            considered = prep & (p_none | reach[p_idx] & p_has)
+            considered = prep & (p_none | active[p_idx] & p_has)
+            # the preparatory takeover (H = 0: in I only, section 5.3.3)
+            if self.prep_horizon > 0.0 and self._update_takeover(y, ydot, is_cart, is_prep, p_idx, p_has, use):
+                considered |= self._takeover
             # the rows some admissible input could push out within one step
             near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
             # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
@@ -705,6 +704,7 @@ class InvarianceController:
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
         else:
             rec[:] = False
+            self._takeover[:] = False
         idx = np.flatnonzero(active)
         mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:
@@ -748,6 +748,27 @@ class InvarianceController:
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
+
+    def _update_takeover(self, y, ydot, is_cart, is_prep, p_idx, p_has, use) -> bool:
+        """The preparatory takeover of the module docstring (2.), a latch per preparatory row p with a
+        repulsive partner r: in when y_r + H max(ẏ_r(U_nom), 0) ≥ 0, kept while y_p > 0 and
+        y_r + 2H max(ẏ_r(U_nom), 0) ≥ 0 (the hysteresis: the recovery's own motion lowers ẏ_r, which
+        would otherwise switch the row off and on every few steps). Whether any row is taken over."""
+        H = self.prep_horizon
+        tk = self._takeover
+        lead = np.maximum(ydot, 0.0)
+        enter = is_cart & (y + H * lead >= 0)
+        prep = is_prep & p_has
+        if use is not None:
+            enter &= use
+            prep = prep & use
+        if count_nonzero(tk):
+            stay = is_cart & (y + (2.0 * H) * lead >= 0)
+            if use is not None:
+                stay &= use
+            tk &= prep & (y > 0) & stay[p_idx]
+        tk |= prep & enter[p_idx]
+        return bool(count_nonzero(tk))
 
     def _box_products(self, A, use):
         """(A lb, A ub) elementwise when the bounds are finite and every row is (``use`` None), else None:

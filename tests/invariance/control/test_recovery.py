@@ -192,3 +192,26 @@ def test_preparatory_takeover_starts_before_the_repulsive_row_is_entered(referen
     ctl = _ctl(ev, [0.0, 0.0])
     ctl.use_reference = reference
     assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
+
+
+@pytest.mark.parametrize("reference", [False, True])
+def test_preparatory_takeover_latch(reference):
+    """In at y_r + H ẏ_r ≥ 0, kept while y_p > 0 and y_r + 2H ẏ_r ≥ 0: the recovery's motion lowering
+    ẏ_r does not switch the row off and on (H = 0.56 s here)."""
+    ev = _approaching()
+    ctl = _ctl(ev, [0.0, 0.0])
+    ctl.use_reference = reference
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.DANGEROUS_INITIAL  # ẏ_r = 1: in
+    ev.b[0] = -0.06  # ẏ_r = 0.06: y_r + H ẏ_r = -0.016 < 0 (would not enter), y_r + 2H ẏ_r = +0.017 ≥ 0 (stays)
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.DANGEROUS_INITIAL
+    fresh = _ctl(ev, [0.0, 0.0])
+    fresh.use_reference = reference
+    assert fresh.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
+    ev.y[1] = -0.01  # h_p restored: the latch opens
+    ctl.step(np.zeros(2), np.zeros(2))
+    ev.y[1] = 0.5
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
+    ev.b[0] = -1.0  # in again; then beyond even 2H (y_r + 2H ẏ_r = -0.016): out although y_p > 0
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.DANGEROUS_INITIAL
+    ev.b[0] = -0.03
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
