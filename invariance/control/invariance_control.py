@@ -10,16 +10,20 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
 
        I = {i : y_i + T ẏ_i(U_nom) ≥ 0}      (U_nom would leave the set within one step)
 
-   A preparatory row is considered while the repulsive row of the same point and object is in I
-   (section 5.3.3), while it is in recovery (4.), and (the band rule) while it is not in violation
-   (y_p ≤ ``prep_violation_tol``), U_nom would push it out within one step (y_p + T ẏ_p(U_nom) ≥ 0)
-   and its repulsive row r is within one step's reach of its threshold, y_r + T ẏ_max,r ≥ 0 with a
-   finite ẏ_max,r (ẏ_max of 4.; without input bounds the band is empty). The band holds h_p at its
-   threshold, it never starts a recovery (that needs y_p > tol). Without the band, a repulsive
-   row held at its threshold leaves I every other step (the corrected input takes it a little
-   below, U_nom would take it back), and on each of those steps U_nom alone drives h_p, which
-   (through u_tar = ∂h_r/∂x/‖·‖, a function of ẋ) then rises past its threshold in a sawtooth.
-   "Active" in the thesis's rule is read as "active within one step under an admissible input".
+   A preparatory row is considered while the repulsive row r of the same point and object is in I
+   (section 5.3.3), or would be within the horizon H (the preparatory takeover),
+
+       y_r + H max(ẏ_r(U_nom), 0) ≥ 0,
+
+   and stays so while y_p > 0 and y_r + 2H max(ẏ_r(U_nom), 0) ≥ 0 (a latch: the recovery's own
+   motion lowers ẏ_r, which would switch the row off and on every few steps),
+   or while it is in recovery (4.). The recovery needs time:
+   reorienting the ellipsoid of a point whose repulsive row has no authority (A_r ≈ 0 along a
+   singular direction) means turning joints by up to π/2 at the acceleration bounds, so waiting for
+   r to enter I (one step ahead) starts it too late for a fast object. ``prep_horizon`` (default
+   ``"auto"``) H = √(π / a_min), a_min the smallest acceleration bound min_j min(-lb_j, ub_j): ½
+   a_min H² = π/2, the time a joint needs to turn by π/2 from rest (0.28 s at 40 rad/s²; H = 0
+   without finite bounds or for U = τ, and ``prep_horizon: 0`` gives the thesis's rule, in I only).
 3. Rates (the sampled-data rule). Each enforced row gets ẏ_i = A_i U - b_i ≤ c_i with
 
        c_i = max(-y_i / T,  ẏ_min,i),   ẏ_min,i = min_{lb ≤ U ≤ ub} A_i U - b_i
@@ -187,6 +191,10 @@ class InvarianceSettings:
     # recovery label hysteresis: a considered preparatory row enters recovery (mode DANGEROUS_INITIAL)
     # when y_p > tol and leaves it when y_p ≤ 0 (the input law itself is continuous, module docstring)
     prep_violation_tol: float = 0.05
+    # look-ahead [s] of the preparatory takeover (module docstring, 2.): "auto" = √(π / a_min), the time
+    # to turn a joint by π/2 from rest at the smallest acceleration bound (0 without bounds or for
+    # U = τ); 0: a preparatory row is considered only while its repulsive row is in I (section 5.3.3)
+    prep_horizon: float | str = "auto"
     zero_row_tol: float = 1e-9
     brake_gain: float = 10.0
     dt: float | None = 1e-3  # the control period [s] of the sampled rule; None: (5.2.13)/(5.2.15) as printed
@@ -269,6 +277,8 @@ class InvarianceController:
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
         self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
         self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
+        self.prep_horizon = prep_horizon(self.s, self.lb, self.ub)
+        self._takeover = np.zeros(evaluator.m, bool)  # preparatory rows taken over early (latch, module docstring)
         if self.s.dt is not None and not (np.isfinite(self.s.dt) and self.s.dt > 0):
             raise SolverError(f"dt must be a positive control period in seconds or None, got {self.s.dt!r}")
         self._masks = None
@@ -546,7 +556,9 @@ class InvarianceController:
             active &= use
         rec = self._recovering
         rec_on = bool(count_nonzero(rec))
-        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone)):
+        tk_on = prep_on and self.prep_horizon > 0.0 and self._update_takeover(y, ydot, is_cart, is_prep, p_idx,
+                                                                               p_has, use)
+        if not count_nonzero(active) and not (prep_on and (rec_on or self._prep_alone or tk_on)):
             # no row enforced and none considered (a preparatory row needs its repulsive row in I,
             # or a recovery, or has no partner): U = U_nom (5.2.12), what the steps below give
             if rec_on:
@@ -559,12 +571,9 @@ class InvarianceController:
         if prep_on:
             prep = is_prep if use is None else use & is_prep
             considered = prep & (p_none | active[p_idx] & p_has)
+            if tk_on:
+                considered |= self._takeover
             near = None  # the rows some admissible input could push out within one step (when needed)
-            held = active & (y <= self.s.prep_violation_tol)
-            if dt and count_nonzero(held & prep & ~considered):  # the band rule of step 2.
-                mr = self._max_rates(A, b)
-                near = y + dt * mr >= 0
-                considered |= prep & held & p_has & (near & np.isfinite(mr))[p_idx]
             if rec_on:  # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach, ...
                 near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
                 rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
@@ -599,6 +608,8 @@ class InvarianceController:
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
         elif rec_on:
             rec[:] = False
+        if not prep_on and self._takeover.any():
+            self._takeover[:] = False
         idx = active.nonzero()[0]
         mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:
@@ -647,6 +658,27 @@ class InvarianceController:
         if count_nonzero(u != u_nom):
             flags.append("nominal_clipped")
         return u, Mode.NOMINAL, "none", SolveStatus.SOLVED, active.nonzero()[0], -1, 0.0
+
+    def _update_takeover(self, y, ydot, is_cart, is_prep, p_idx, p_has, use) -> bool:
+        """The preparatory takeover of the module docstring (2.), a latch per preparatory row p with a
+        repulsive partner r: in when y_r + H max(ẏ_r(U_nom), 0) ≥ 0, kept while y_p > 0 and
+        y_r + 2H max(ẏ_r(U_nom), 0) ≥ 0 (the hysteresis: the recovery's own motion lowers ẏ_r, which
+        would otherwise switch the row off and on every few steps). Whether any row is taken over."""
+        H = self.prep_horizon
+        tk = self._takeover
+        lead = np.maximum(ydot, 0.0)
+        enter = is_cart & (y + H * lead >= 0)
+        prep = is_prep & p_has
+        if use is not None:
+            enter &= use
+            prep = prep & use
+        if count_nonzero(tk):
+            stay = is_cart & (y + (2.0 * H) * lead >= 0)
+            if use is not None:
+                stay &= use
+            tk &= prep & (y > 0) & stay[p_idx]
+        tk |= prep & enter[p_idx]
+        return bool(count_nonzero(tk))
 
     def _box_products(self, A, use):
         """(A lb, A ub) elementwise when the bounds are finite and every row is (``use`` None), else None:
@@ -734,3 +766,28 @@ class InvarianceController:
         if ok and G is not None and len(G):
             ok = bool(np.all(G @ u - h <= tol))
         return ok
+
+
+def prep_horizon(settings: InvarianceSettings, lb: np.ndarray, ub: np.ndarray) -> float:
+    """The look-ahead H [s] of the preparatory takeover (module docstring, 2.) from ``settings.prep_horizon``.
+
+    A number: that many seconds (≥ 0, finite). ``"auto"``: H = √(π / a_min), a_min = min_j min(-lb_j, ub_j)
+    the smallest acceleration every joint has in both directions, the time a joint needs to turn by
+    π/2 from rest (½ a_min H² = π/2; π/2 is the largest angle between u1 and u_tar that h_p (5.3.23)
+    measures; a joint without finite bounds does not count); 0 (the thesis's rule) when no joint has
+    finite bounds (the recovery is then not limited by them), when a joint cannot accelerate both ways
+    (a_min ≤ 0) or when the input is a torque (the bounds are no accelerations). Anything else raises
+    :class:`~invariance.errors.SolverError`."""
+    h = settings.prep_horizon
+    if isinstance(h, str):
+        if h != "auto":
+            raise SolverError(f"prep_horizon must be 'auto' or a non-negative number of seconds, got {h!r}")
+        if settings.input == "torque":
+            return 0.0
+        a = float(np.min(np.minimum(-np.asarray(lb, float), np.asarray(ub, float)), initial=np.inf))
+        if not (np.isfinite(a) and a > 0.0):
+            return 0.0
+        return float(np.sqrt(np.pi / a))
+    if isinstance(h, bool) or not isinstance(h, (int, float)) or not (np.isfinite(h) and h >= 0.0):
+        raise SolverError(f"prep_horizon must be 'auto' or a non-negative number of seconds, got {h!r}")
+    return float(h)

@@ -2,7 +2,7 @@
 :class:`~invariance.control.invariance_control.InvarianceController` whose ``_decide`` is the plain
 numpy version of steps 2.-5. of that module's docstring, one array operation per step and no early
 exit (the controller's reference decision before issue 15's review merged its fast and reference
-paths into one; kept here, with the band rule added to its step 2. since, as the independent
+paths into one; kept here, with the preparatory takeover added to its step 2. since, as the independent
 implementation the lockstep tests of test_decide_fast.py compare the controller with, bit for bit).
 ``use_reference`` also makes the controller check the one-row analytic solution's multiplier by
 least squares."""
@@ -66,17 +66,12 @@ class ReferenceDecision(InvarianceController):
         rec = self._recovering
         if has_prep and self.s.use_preparatory:
             prep = is_prep if use is None else use & is_prep
+            considered = prep & (p_none | active[p_idx] & p_has)
+            # the preparatory takeover (H = 0: in I only, section 5.3.3)
+            if self.prep_horizon > 0.0 and self._update_takeover(y, ydot, is_cart, is_prep, p_idx, p_has, use):
+                considered |= self._takeover
             # the rows some admissible input could push out within one step
-            if dt:
-                mr = self._max_rates(A, b)
-                near = y + dt * mr >= 0
-                # considered while the repulsive row is in I, or (the band rule of step 2.) while U_nom
-                # would push a preparatory row not in violation (y_p ≤ tol) out within one step and the
-                # repulsive row is within one step's reach under finite bounds
-                band = active & (y <= self.s.prep_violation_tol) & (near & np.isfinite(mr))[p_idx]
-            else:
-                near, band = active, np.zeros_like(active)
-            considered = prep & (p_none | p_has & (active[p_idx] | band))
+            near = (y + dt * self._max_rates(A, b) >= 0) if dt else active
             # recovery lasts until y_p ≤ 0 or the repulsive row is out of one step's reach (hysteresis), ...
             rec &= prep & (y > 0) & (p_none | near[p_idx] & p_has)
             rec |= considered & (y > self.s.prep_violation_tol)  # ... and starts at y_p > tol
@@ -108,6 +103,7 @@ class ReferenceDecision(InvarianceController):
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
         else:
             rec[:] = False
+            self._takeover[:] = False
         idx = np.flatnonzero(active)
         mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:

@@ -145,28 +145,70 @@ def test_random_safe_starts_100():
     assert s["switches_max"] <= 200, s
 
 
-def _band(y_r):
-    # the repulsive row just below its threshold, the nominal input lowering it (not in I); the
-    # nominal input raises the preparatory row (A_p U_nom = 2) from just below its threshold
-    return Rows([y_r, -1e-4], [[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0])
+def _approaching():
+    # the object will reach the repulsive row in 0.05 s (y_r = -0.05, ẏ_r = 1 whatever U: A_r = 0, no
+    # authority, the singular direction); h_p is violated (y_p = 0.5) and U lowers it (A_p = (1, 1))
+    return Rows([-0.05, 0.5], [[0.0, 0.0], [1.0, 1.0]], [-1.0, 0.0])
+
+
+def test_prep_horizon_auto_is_the_quarter_turn_time():
+    """H = √(π / a_min): ½ a_min H² = π/2 (0.28 s at 40 rad/s²); 0 without finite bounds or for U = τ."""
+    ev = _approaching()
+    assert _ctl(ev, [0.0, 0.0]).prep_horizon == pytest.approx(np.sqrt(np.pi / 10.0))
+    s = InvarianceSettings(accel_lower=[-40.0, -80.0], accel_upper=[60.0, 40.0], dt=DT)
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), s).prep_horizon == pytest.approx(0.2802495)
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), InvarianceSettings(dt=DT)).prep_horizon == 0.0
+    s = InvarianceSettings(accel_lower=-40.0, accel_upper=40.0, input="torque", dt=DT)
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), s).prep_horizon == 0.0
+    assert _ctl(ev, [0.0, 0.0], prep_horizon=0.1).prep_horizon == 0.1
+    s = InvarianceSettings(accel_lower=0.0, accel_upper=40.0, dt=DT)  # a joint that cannot brake: no takeover
+    assert InvarianceController(ev, lambda q, dq, t: np.zeros(2), s).prep_horizon == 0.0
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), "soon", True])
+def test_prep_horizon_refuses_bad_values(bad):
+    from invariance.errors import SolverError
+
+    with pytest.raises(SolverError, match="prep_horizon"):
+        _ctl(_approaching(), [0.0, 0.0], prep_horizon=bad)
 
 
 @pytest.mark.parametrize("cls", [InvarianceController, ReferenceDecision])
-def test_preparatory_row_is_held_while_its_repulsive_row_is_within_reach(cls):
-    """The band rule (step 2. of the module docstring): with the repulsive row out of I but within one
-    step's reach (y_r + T ẏ_max,r = -5e-3 + 1e-3·10 ≥ 0), U_nom would take h_p over its threshold
-    within one step: the preparatory row is enforced (as printed, considered only with the repulsive
-    row in I, U = U_nom and h_p rises; the sawtooth of Fig. 5.4's end phase)."""
-    ev = _band(-5e-3)
-    ctl = _ctl(ev, [-1.0, 2.0], cls)
+def test_preparatory_takeover_starts_before_the_repulsive_row_is_entered(cls):
+    """Issue 13: waiting for the repulsive row to enter I (one step ahead) starts the recovery too late
+    for a fast object along a singular direction (approach scenarios 103, 132, 230). With the horizon
+    the preparatory row is restored while the object is still 0.05 s away; prep_horizon 0 is the
+    thesis's rule: nominal until the repulsive row is in I."""
+    ev = _approaching()
+    ctl = _ctl(ev, [0.0, 0.0], cls)  # auto: H = 0.56 s at 10 rad/s²
     u, info = ctl.step(np.zeros(2), np.zeros(2))
-    yd = ev.A @ u - ev.b
-    assert info.mode == Mode.CORRECTIVE and list(info.active) == [1]
-    assert ev.y[1] + DT * yd[1] <= 1e-9  # h_p stays at or below its threshold after the step
-    assert ev.y[0] + DT * yd[0] < 0  # and the repulsive row stays in the set
-    # the repulsive row out of one step's reach (y_r + T ẏ_max,r = -0.02 + 0.01 < 0): the thesis's rule,
-    # the nominal input
-    ev = _band(-0.02)
-    ctl = _ctl(ev, [-1.0, 2.0], cls)
+    assert info.mode == Mode.DANGEROUS_INITIAL and info.prep_row == 1
+    assert (ev.A @ u - ev.b)[1] < -1.0  # h_p falls
+    ctl = _ctl(ev, [0.0, 0.0], cls, prep_horizon=0.0)
     u, info = ctl.step(np.zeros(2), np.zeros(2))
-    assert info.mode == Mode.NOMINAL and np.array_equal(u, [-1.0, 2.0])
+    assert info.mode == Mode.NOMINAL and np.all(u == 0.0)
+    # beyond the horizon (the object 1 s away at this rate): nominal as well
+    ev.y[0] = -1.0
+    ctl = _ctl(ev, [0.0, 0.0], cls)
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
+
+
+@pytest.mark.parametrize("cls", [InvarianceController, ReferenceDecision])
+def test_preparatory_takeover_latch(cls):
+    """In at y_r + H ẏ_r ≥ 0, kept while y_p > 0 and y_r + 2H ẏ_r ≥ 0: the recovery's motion lowering
+    ẏ_r does not switch the row off and on (H = 0.56 s here)."""
+    ev = _approaching()
+    ctl = _ctl(ev, [0.0, 0.0], cls)
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.DANGEROUS_INITIAL  # ẏ_r = 1: in
+    ev.b[0] = -0.06  # ẏ_r = 0.06: y_r + H ẏ_r = -0.016 < 0 (would not enter), y_r + 2H ẏ_r = +0.017 ≥ 0 (stays)
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.DANGEROUS_INITIAL
+    fresh = _ctl(ev, [0.0, 0.0], cls)
+    assert fresh.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
+    ev.y[1] = -0.01  # h_p restored: the latch opens
+    ctl.step(np.zeros(2), np.zeros(2))
+    ev.y[1] = 0.5
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
+    ev.b[0] = -1.0  # in again; then beyond even 2H (y_r + 2H ẏ_r = -0.016): out although y_p > 0
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.DANGEROUS_INITIAL
+    ev.b[0] = -0.03
+    assert ctl.step(np.zeros(2), np.zeros(2))[1].mode == Mode.NOMINAL
