@@ -108,16 +108,19 @@ def test_whole_body_invariance_avoids_where_the_points_are_blind_fast():
 @pytest.mark.slow
 def test_whole_body_invariance_avoids_where_the_points_are_blind():
     """The same at the shipped 0.3 m/s for the whole 3 s, without and with the preparatory constraint:
-    from the fixed points the ball reaches the arm in both (measured -0.067 / -0.038 m); with whole_body
-    it never does, and the preparatory constraint matters as the thesis says (the ball comes along
-    cp5's singular direction, where the danger rows lose their authority): measured 0.016 m with the
-    danger field alone, 0.128 m with the preparatory constraint."""
+    from the fixed points the ball reaches the arm with the danger field alone (measured -0.067 m) and,
+    with the preparatory constraint, passes within a hair of it (0.004 m since the preparatory takeover;
+    -0.038 m with the thesis's one-step rule); with whole_body it never does, and the preparatory
+    constraint matters as the thesis says (the ball comes along cp5's singular direction, where the
+    danger rows lose their authority): measured 0.016 m with the danger field alone, 0.130 m with the
+    preparatory constraint."""
     alone = _run([_invariance()])
     prep = _run([_invariance("true")])
-    for m in (alone["fixed"], prep["fixed"]):
-        assert m["collision"] and m["min_distance"] < -0.02
+    assert alone["fixed"]["collision"] and alone["fixed"]["min_distance"] < -0.02
+    assert prep["fixed"]["min_distance"] < 0.02
     assert not alone["whole"]["collision"] and alone["whole"]["min_distance"] > 0.005
     assert not prep["whole"]["collision"] and prep["whole"]["min_distance"] > 0.1
+    assert prep["whole"]["min_distance"] > prep["fixed"]["min_distance"] + 0.1
 
 
 def test_whole_body_invariance_in_the_schema(monkeypatch):
