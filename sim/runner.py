@@ -237,7 +237,11 @@ def build_controller(c: ControllerSpec, model, points, robot, q0, lam_tar, mu_th
             raise ExperimentConfigError(f"controller {c.label!r}: an invariance controller needs the experiment "
                                         "(spec=)")
         try:
-            return controller_from_config(model, _invariance_config(c, spec, q0, model, robot, body), body=body)
+            from invariance.control.joint_box import JointLimits
+
+            limits = JointLimits(robot.lower_limits, robot.upper_limits, robot.velocity_limits)
+            return controller_from_config(model, _invariance_config(c, spec, q0, model, robot, body), body=body,
+                                          limits=limits)
         except (TypeError, ValueError, KeyError) as exc:
             raise ExperimentConfigError(f"controller {c.label!r}: invariance: {exc}") from None
     if c.type == "preparatory":

@@ -35,6 +35,7 @@ from invariance.constraints.danger_fields import FIELDS
 from invariance.constraints.joint_limits import joint_position_limits, joint_velocity_limits
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.control.invariance_control import InvarianceController, InvarianceSettings
+from invariance.control.joint_box import JointLimits
 from invariance.control.nominal import PDNominal
 from invariance.control.whole_body_invariance import body_pairs, body_points, per_link
 from invariance.errors import ConfigurationError
@@ -99,10 +100,12 @@ def _per_point(lam: np.ndarray, body, K: int, P: int, i: int) -> np.ndarray:
     return lam if body is None else per_link(lam, body, K)
 
 
-def controller_from_config(model, cfg: dict, compile: bool = True,
-                           body: WholeBody | None = None) -> InvarianceController:
+def controller_from_config(model, cfg: dict, compile: bool = True, body: WholeBody | None = None,
+                           limits: JointLimits | None = None) -> InvarianceController:
     """The :class:`InvarianceController` of a plain dict (module docstring), with a PD nominal input;
-    ``body``: whole-body mode (:mod:`invariance.control.whole_body_invariance`)."""
+    ``body``: whole-body mode (:mod:`invariance.control.whole_body_invariance`); ``limits``: the robot's
+    joint limits, which narrow the input box every step (:mod:`invariance.control.joint_box`; setting
+    ``controller.joint_limits: false`` ignores them)."""
     cs = constraint_set_from_config(model, cfg, body)
     ccfg = dict(cfg.get("controller", {}))
     settings = InvarianceSettings(**ccfg)
@@ -112,4 +115,4 @@ def controller_from_config(model, cfg: dict, compile: bool = True,
         raise ConfigurationError(f"nominal.type must be 'pd' (or build the controller with a callable), got {kind!r}")
     nominal = PDNominal(np.asarray(ncfg.pop("q_ref"), float), input=settings.input,
                         model=model if settings.input == "torque" else None, **ncfg)
-    return InvarianceController(cs.build(compile=compile), nominal, settings, body=body)
+    return InvarianceController(cs.build(compile=compile), nominal, settings, body=body, limits=limits)

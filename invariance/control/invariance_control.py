@@ -68,6 +68,14 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
    QP solved once more (flag ``rows_added``).
 
+Joint limits (``limits=`` a :class:`~invariance.control.joint_box.JointLimits`, given by the experiment
+runner from the robot; setting ``joint_limits``, default on; U = q̈ with a finite box and ``dt`` only):
+before 2., the box lb ≤ U ≤ ub of every step above (the rates c_i, the SOCP, the QP, the clip) is
+the one :class:`~invariance.control.joint_box.JointLimitBox` leaves, the inputs after whose exact step
+every joint can still brake to rest before its position limits and stays within its velocity limits
+(flag ``joint_limits_bind`` where it differs from the fixed box). Without it the controller promises
+rates from inputs the arm cannot execute (it stops at a position limit, it saturates at v̄).
+
 Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
 ``whole_body: true``): before 1., the L·K moving points of the evaluator's set (one per link and
 object) are moved to coal's witness points p_lk (:mod:`invariance.control.whole_body_invariance`:
@@ -135,6 +143,7 @@ from numpy import count_nonzero
 
 from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
 from invariance.constraints.design import ConstraintKind
+from invariance.control.joint_box import JointLimitBox, JointLimits
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
 from invariance.control.qp import (
     ClarabelCorrection,
@@ -200,6 +209,9 @@ class InvarianceSettings:
     dt: float | None = 1e-3  # the control period [s] of the sampled rule; None: (5.2.13)/(5.2.15) as printed
     contact_singular_tol: float = 1e-6  # object at a point: ‖g‖ below this · Σ‖J_v‖ is a singular direction (brake)
     input: str = "acceleration"
+    # the joint limits (the controller's ``limits=``) narrow the box of U = q̈ every step to the inputs
+    # after which they can still be kept (invariance.control.joint_box); False: the fixed box only
+    joint_limits: bool = True
 
 
 @dataclass
@@ -262,7 +274,7 @@ class InvarianceController:
     moved every step to each link's witness point of each object before the rows are evaluated."""
 
     def __init__(self, evaluator: ConstraintEvaluator, nominal, settings: InvarianceSettings | None = None,
-                 body: WholeBody | None = None):
+                 body: WholeBody | None = None, limits: JointLimits | None = None):
         self.ev = evaluator
         self.nominal = nominal
         self.s = settings or InvarianceSettings()
@@ -273,6 +285,10 @@ class InvarianceController:
         self.lb = np.broadcast_to(np.asarray(lo, float), (n,)).copy()
         self.ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy()
         self._lb_tol, self._ub_tol = self.lb - 1e-12, self.ub + 1e-12
+        self._lb0, self._ub0 = self.lb, self.ub  # the fixed box (settings; never changed in place)
+        self._jbox = None  # the joint limits' box (joint_box.py), per step
+        if limits is not None and self.s.joint_limits and self.s.input == "acceleration" and self.s.dt:
+            self._jbox = JointLimitBox(self.lb, self.ub, limits.lower, limits.upper, limits.velocity, self.s.dt)
         self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
         self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
@@ -321,6 +337,14 @@ class InvarianceController:
             self._placement = WitnessPlacement(body, evaluator, self._n_objects or 1)
 
     # ------------------------------------------------------------------ helpers
+    def _set_box(self, lb, ub) -> None:
+        """This step's box lb ≤ U ≤ ub (the joint limits' box), for the QP and SOCP solvers too."""
+        self.lb, self.ub = lb, ub
+        self._lb_tol, self._ub_tol = lb - 1e-12, ub + 1e-12
+        for solver in (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box):
+            if solver is not None:
+                solver.set_bounds(lb, ub)
+
     def _clip(self, u):
         return np.minimum(np.maximum(u, self.lb), self.ub)
 
@@ -382,6 +406,15 @@ class InvarianceController:
             return self._sensor_fault(dq, bad, t0)
         self._dq_last = dq.copy()
         flags: list[str] = []
+        if self._jbox is not None:  # the box the joint limits leave this step (joint_box.py)
+            if self._jbox.binds(q, dq):
+                lb, ub = self._jbox.bounds(q, dq)
+                if not (np.array_equal(lb, self.lb) and np.array_equal(ub, self.ub)):
+                    self._set_box(lb, ub)
+                if not (np.array_equal(lb, self._lb0) and np.array_equal(ub, self._ub0)):
+                    flags.append("joint_limits_bind")
+            elif self.lb is not self._lb0:  # back to the fixed box
+                self._set_box(self._lb0, self._ub0)
         try:
             if self._placement is not None:  # whole-body mode: each link's witness points (coal)
                 self._placement.place(q, objects)

@@ -183,9 +183,19 @@ class OsqpCorrection:
         self._Ax[:, :m] = 0.0
         self._inf = float(self.solver.constant("OSQP_INFTY"))
         self._u = np.minimum(self._u, self._inf)
+        self._l = np.maximum(self._l, -self._inf)
         self._m_prev = m  # rows 0..m_prev-1 may hold coefficients of the last call
         raw = getattr(self.solver, "_solver", None)
         self._raw = raw if all(hasattr(raw, k) for k in ("update_data_vec", "update_data_mat", "solve")) else None
+        self._l_new = False  # set_bounds was called: pass l with every update
+
+    def set_bounds(self, lb, ub) -> None:
+        """New box lb ≤ U ≤ ub for the next solves (e.g. :class:`~invariance.control.joint_box.JointLimitBox`)."""
+        self.lb, self.ub = _bounds(self.n, lb, ub)
+        m = self.m_max
+        self._l[m:] = np.maximum(self.lb, -self._inf)
+        self._u[m:] = np.minimum(self.ub, self._inf)
+        self._l_new = True
 
     def solve(self, u_nom, A, b) -> QPResult:
         """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (warm-started OSQP)."""
@@ -201,18 +211,27 @@ class OsqpCorrection:
         Ax[:, :m] = A.T
         np.minimum(b, self._inf, out=uu[:m])  # as OSQP's update clips to OSQP_INFTY
         self._m_prev = m
+        # once the box has moved, l is passed with every update (OSQP checks a u given alone against
+        # its own copy of l, which it refused in closed loop although l ≤ u held)
+        ll = self._l if self._l_new else None
         try:
             q = -np.asarray(u_nom, float) if self._w is None else -self._w * np.asarray(u_nom, float)
             if self._raw is not None:  # the extension calls behind OSQP.update/solve, minus the bookkeeping
                 raw = self._raw
-                raw.update_data_vec(q=q, l=None, u=uu)
+                if raw.update_data_vec(q=q, l=ll, u=uu):  # OSQP's exit flag: it refused the data
+                    self._m_prev = self.m_max
+                    return QPResult(None, SolveStatus.ERROR, self.name, time.perf_counter() - t0,
+                                    detail="update_refused")
                 raw.update_data_mat(P_x=None, P_i=None, A_x=Ax.ravel(), A_i=None)
                 raw.solve()
                 info = raw.info
                 sv, it = int(info.status_val), int(info.iter)
                 x = raw.solution.x
             else:
-                self.solver.update(q=q, Ax=Ax.ravel(), u=uu)
+                if ll is not None:
+                    self.solver.update(q=q, Ax=Ax.ravel(), l=ll, u=uu)
+                else:
+                    self.solver.update(q=q, Ax=Ax.ravel(), u=uu)
                 res = self.solver.solve(raise_error=False)
                 sv, it, x = int(res.info.status_val), int(res.info.iter), res.x
         except Exception as exc:  # noqa: BLE001
@@ -310,6 +329,17 @@ class _ClarabelFamily:
         self.settings = st
         self._solvers: dict[int, list] = {}
 
+    def set_bounds(self, lb, ub) -> None:
+        """New values of the box (the same finite entries: the structure is kept); every kept solver's
+        right-hand side follows at its next update."""
+        fu, fl = np.isfinite(ub), np.isfinite(lb)
+        if not (np.array_equal(fu, self.fu) and np.array_equal(fl, self.fl)):
+            raise SolverError("set_bounds: the finite entries of the bounds must stay the same")
+        self.box_rhs = np.r_[ub[fu], -lb[fl]]
+        nbox = self.nu + self.nl
+        for k, entry in self._solvers.items():
+            entry[6][k:k + nbox] = self.box_rhs
+
     def _structure(self, k: int):
         n, fu, fl, nu = self.n, self.fu, self.fl, self.nu
         soc = self.radius is not None
@@ -379,6 +409,12 @@ class ClarabelCorrection:
         self.tol = tol
         self._family: _ClarabelFamily | None = None
 
+    def set_bounds(self, lb, ub) -> None:
+        """New box lb ≤ U ≤ ub for the next solves (the same finite entries)."""
+        self.lb, self.ub = _bounds(self.n, lb, ub)
+        if self._family is not None:
+            self._family.set_bounds(self.lb, self.ub)
+
     def solve(self, u_nom, A, b) -> QPResult:
         """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (Clarabel)."""
         t0 = time.perf_counter()
@@ -403,6 +439,10 @@ class QpsolversCorrection:
         self.n, self.solver = n, solver
         self.name = f"qpsolvers:{solver}"
         self.lb, self.ub = _bounds(n, lb, ub)
+
+    def set_bounds(self, lb, ub) -> None:
+        """New box lb ≤ U ≤ ub for the next solves."""
+        self.lb, self.ub = _bounds(self.n, lb, ub)
 
     def solve(self, u_nom, A, b) -> QPResult:
         """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (qpsolvers)."""
@@ -467,6 +507,12 @@ class ClarabelSocp:
         self.lb, self.ub = _bounds(n, lb, ub)
         self.tol = tol
         self._family: _ClarabelFamily | None = None
+
+    def set_bounds(self, lb, ub) -> None:
+        """New box lb ≤ U ≤ ub for the next solves (the same finite entries)."""
+        self.lb, self.ub = _bounds(self.n, lb, ub)
+        if self._family is not None:
+            self._family.set_bounds(self.lb, self.ub)
 
     def solve(self, A_p, G=None, h=None) -> QPResult:
         """(5.3.29): min A_p U s.t. ‖U‖ ≤ r, lb ≤ U ≤ ub and, if given, G U ≤ h (Clarabel)."""
