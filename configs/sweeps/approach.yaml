@@ -5,10 +5,10 @@ description: >-
   near-singular (stretched elbow, aligned wrist), one ball of 3-8 cm coming in one of five ways
   (along a control point's singular direction, toward a control point or a point of a link from a
   random direction, on a line crossing near the arm, on a smooth path through a point near a link)
-  at 0.1-1.5 m/s, and the six controllers with one robot-agnostic parameter set: the hierarchical
+  at 0.1-1.5 m/s, and the seven controllers with one robot-agnostic parameter set: the hierarchical
   controller (4.4) repulsive-only and + PSD (relative μ threshold, λ_tar = 1.2 sup λ1), invariance
-  control (ch. 5, danger field) without and with the preparatory constraint, NEO's velocity damper
-  and a distance CBF.
+  control (ch. 5, danger field) without and with the preparatory constraint, the latter also on the
+  whole body (every link's closest point, coal), NEO's velocity damper and a distance CBF.
 seed: 2024
 scenarios: 1200
 base:
@@ -43,6 +43,16 @@ base:
         nominal: {q_ref: q0, kp: 4.0, kd: 4.0}
     - label: invariance + preparatory
       type: invariance
+      invariance:
+        constraints:
+          - {type: danger_field, k1: 0.15, k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0,
+             preparatory: {k: 0.0, lam_tar: 1.0, threshold: 0.3, weight: kinematic}}
+        controller: {solver: osqp, socp_solver: analytic, socp_radius: 20.0, accel_lower: -40.0,
+                     accel_upper: 40.0, use_preparatory: true}
+        nominal: {q_ref: q0, kp: 4.0, kd: 4.0}
+    - label: invariance + preparatory (whole body)   # every link protected (coal witness points)
+      type: invariance
+      whole_body: true
       invariance:
         constraints:
           - {type: danger_field, k1: 0.15, k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0,

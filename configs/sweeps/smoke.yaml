@@ -1,7 +1,7 @@
 name: smoke
 description: >-
   A small sweep over the axes of approach.yaml (20 short scenarios on the three arms, every
-  approach kind, the six controllers), fast enough for the test suite and CI.
+  approach kind, the seven controllers), fast enough for the test suite and CI.
 seed: 7
 scenarios: 20
 base:
@@ -36,6 +36,16 @@ base:
         nominal: {q_ref: q0, kp: 4.0, kd: 4.0}
     - label: invariance + preparatory
       type: invariance
+      invariance:
+        constraints:
+          - {type: danger_field, k1: 0.15, k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0,
+             preparatory: {k: 0.0, lam_tar: 1.0, threshold: 0.3, weight: kinematic}}
+        controller: {solver: osqp, socp_solver: analytic, socp_radius: 20.0, accel_lower: -40.0,
+                     accel_upper: 40.0, use_preparatory: true}
+        nominal: {q_ref: q0, kp: 4.0, kd: 4.0}
+    - label: invariance + preparatory (whole body)   # every link protected (coal witness points)
+      type: invariance
+      whole_body: true
       invariance:
         constraints:
           - {type: danger_field, k1: 0.15, k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0,

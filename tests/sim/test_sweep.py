@@ -139,7 +139,8 @@ def test_shipped_sweeps_validate_and_approach_has_the_reference_size():
     approach = load_sweep("approach")
     assert approach.spec.scenarios >= 1000
     assert set(approach.spec.axes.robots) >= {"indy7", "modman6", "modman7"}
-    assert len(approach.spec.labels()) == 6
+    assert len(approach.spec.labels()) == 7
+    assert "invariance + preparatory (whole body)" in approach.spec.labels()
     smoke = load_sweep("smoke")
     assert 10 <= smoke.spec.scenarios <= 30
     assert smoke.spec.labels() == approach.spec.labels()
