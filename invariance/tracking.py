@@ -53,10 +53,12 @@ class TrackerParams:
 
     @property
     def kappa(self) -> float:
-        """κ = √χ²₃⁻¹(c): the margin in units of the per-axis position σ."""
-        from scipy.stats import chi2
+        """κ = √χ²₃⁻¹(c): the margin in units of the per-axis position σ (χ²_k⁻¹(c) = 2 P⁻¹(k/2, c), P the
+        regularized lower incomplete gamma function: what ``scipy.stats.chi2.ppf`` computes, without
+        importing scipy.stats, a second or more of a cold start)."""
+        from scipy.special import gammaincinv
 
-        return math.sqrt(float(chi2.ppf(self.confidence, 3))) if self.confidence > 0.0 else 0.0
+        return math.sqrt(float(2 * gammaincinv(1.5, self.confidence))) if self.confidence > 0.0 else 0.0
 
 
 _MAX_CACHED_TAUS = 256

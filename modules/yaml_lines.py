@@ -43,6 +43,42 @@ class StrictLoader(yaml.SafeLoader):
 StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
 
 
+try:  # libyaml's composer (C) for the nodes; the Python one gives the errors (their texts are pinned)
+    class _CComposer(yaml.cyaml.CParser, yaml.resolver.Resolver):  # type: ignore[name-defined,misc]
+        """Nodes with StrictLoader's tags (its resolvers, YAML 1.2 floats) from libyaml's parser."""
+
+        yaml_implicit_resolvers = StrictLoader.yaml_implicit_resolvers
+
+        def __init__(self, stream):
+            yaml.cyaml.CParser.__init__(self, stream)
+            yaml.resolver.Resolver.__init__(self)
+except AttributeError:  # PyYAML without libyaml
+    _CComposer = None  # type: ignore[assignment,misc]
+
+
+def _compose_and_load(text: str) -> tuple[Any, Any]:
+    """(root node, plain data) of a YAML text: composed once (by libyaml when present; on any error
+    once more by PyYAML's composer, whose error is the one raised), constructed by :class:`StrictLoader`."""
+    node = None
+    if _CComposer is not None:
+        try:
+            c = _CComposer(text)
+            try:
+                node = c.get_single_node()
+            finally:
+                c.dispose()
+        except Exception:  # noqa: BLE001 - redone below by the Python composer for its message
+            node = None
+        else:
+            return node, (StrictLoader("").construct_document(node) if node is not None else None)
+    loader = StrictLoader(text)
+    try:
+        node = loader.get_single_node()
+        return node, (loader.construct_document(node) if node is not None else None)
+    finally:
+        loader.dispose()
+
+
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
@@ -75,8 +111,7 @@ class LocatedYaml:
     def __init__(self, text: str, path: str | Path = "<string>"):
         self.path = str(path)
         try:
-            node = yaml.compose(text, Loader=StrictLoader)
-            self.data = yaml.load(text, Loader=StrictLoader)
+            node, self.data = _compose_and_load(text)
         except yaml.YAMLError as exc:  # syntax error or duplicate key: yaml's own mark has the line
             raise yaml_error(exc, self.path) from None
         except RecursionError:
