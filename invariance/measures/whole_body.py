@@ -199,12 +199,26 @@ class WholeBody:
         self._active = len(keys)
         self._G = G
 
+    def _resize_spheres(self, keys: list[tuple]) -> None:
+        """Set the radii of the object slots whose sphere changed, in place (the same distances as
+        :meth:`_build` gives, without rebuilding the geometry model and data every step)."""
+        objs = self._gm.geometryObjects
+        for k, key in enumerate(keys):
+            if key != self._slots[k]:
+                geom = objs[self._G + k].geometry
+                geom.radius = key[1]
+                geom.computeLocalAABB()
+                self._slots[k] = key
+
     def _prepare(self, objects: Sequence[ObjectState]) -> None:
         """Slots for the objects (rebuilt if a shape changed or more objects came), only their pairs active."""
         keys = [shape_key(o) for o in objects]
         K = len(objects)
         if K > len(self._slots) or keys != self._slots[:K]:
-            self._build(keys + self._slots[K:])
+            if K <= len(self._slots) and all(a[0] == b[0] == "sphere" or a == b for a, b in zip(keys, self._slots)):
+                self._resize_spheres(keys)  # the common change: a tracker's margin grows or shrinks the radius
+            else:
+                self._build(keys + self._slots[K:])
         if K != self._active:  # only the pairs of the present objects are computed
             gd, G = self._gd, self._G
             for k in range(len(self._slots)):

@@ -180,6 +180,26 @@ def test_object_slots_follow_count_and_shape(indy):
             np.testing.assert_allclose(w.robot_points[:, k], ref.robot_points[:, 0], atol=1e-12)
 
 
+def test_a_sphere_that_grows_and_shrinks_is_resized_in_place(indy):
+    """A tracker's margin changes the radius every step: the slot's sphere is resized, not rebuilt, and the
+    distances and witness points are bit-identical to a fresh body's."""
+    robot, model, _ = indy
+    rng = np.random.default_rng(8)
+    body = WholeBody.from_robot(robot, model, max_objects=2)
+    builds = []
+    build = body._build
+    body._build = lambda keys: (builds.append(keys), build(keys))
+    for k in range(40):
+        q = rng.uniform(robot.lower_limits, robot.upper_limits)
+        objs = [ObjectState(_near(model, body, q, rng), radius=0.03 + 0.02 * np.sin(0.3 * k)),
+                ObjectState(_near(model, body, q, rng), radius=0.05 + 0.01 * k)]
+        w = body.evaluate(q, objs)
+        ref = WholeBody.from_robot(robot, model, max_objects=2).evaluate(q, objs)
+        assert np.array_equal(w.distance, ref.distance) and np.array_equal(w.robot_points, ref.robot_points)
+        assert np.array_equal(w.object_points, ref.object_points) and np.array_equal(w.normal, ref.normal)
+    assert builds == []
+
+
 def test_shapes_of_objects():
     """shape_key: box (half extents), capsule (unit axis), sphere (shape or state radius); the capsule's
     rotation takes z to its axis."""
