@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy import count_nonzero
 
 from invariance.errors import SolverError
 
@@ -70,24 +71,33 @@ class JointLimitBox:
         self._on = np.isfinite(self.lb) & np.isfinite(self.ub) & (self.lb < 0) & (self.ub > 0)
         self._up = self._on & np.isfinite(self.upper)
         self._lo = self._on & np.isfinite(self.lower)
+        self._any_up, self._any_lo = bool(self._up.any()), bool(self._lo.any())
         self._brake_up = np.where(self._up, -self.lb, 1.0)  # |a⁻|
         self._brake_lo = np.where(self._lo, self.ub, 1.0)  # a⁺
         # the quick test of :meth:`binds`: from |q̇| the largest step and braking distance any input gives
         a = np.where(self._on, np.maximum(-self.lb, self.ub), 0.0)
-        self._a, self._brake = a, np.where(self._on, np.minimum(-self.lb, self.ub), 1.0)
-        self._hi = np.where(self._up, self.upper, np.inf)
-        self._lo_lim = np.where(self._lo, self.lower, -np.inf)
+        self._a_dt = self.dt * a
+        self._inv2b = 1.0 / (2.0 * np.where(self._on, np.minimum(-self.lb, self.ub), 1.0))
+        hi = np.where(self._up, self.upper, np.inf)
+        lo = np.where(self._lo, self.lower, -np.inf)
+        both = np.isfinite(hi) & np.isfinite(lo)
+        with np.errstate(invalid="ignore"):  # inf - inf where a limit is missing: not used there
+            self._mid = np.where(both, 0.5 * (hi + lo), 0.0)
+            self._half = np.where(both, 0.5 * (hi - lo), np.inf)
+        # one-sided limits: |q - limit| ≥ reach is necessary but not sufficient (the free side): those joints
+        # are checked exactly in bounds(); they are rare (a joint with one finite limit)
+        self._one_sided = bool((np.isfinite(hi) ^ np.isfinite(lo)).any())
         self._vq = np.where(self._on, self.vmax, np.inf)
 
     def binds(self, q, dq) -> bool:
         """False when no input of the fixed box can bring a joint to its limits this step (then
-        :meth:`bounds` is the fixed box): |q̇| + T a < v̄ and q ± (T|q̇| + ½T²a + (|q̇| + T a)²/(2 a_brake))
-        within the position limits, a the largest and a_brake the smallest acceleration of the box."""
-        v = np.abs(dq) + self.dt * self._a
-        if (v >= self._vq).any():
+        :meth:`bounds` is the fixed box): with v = |q̇| + T a (a the largest acceleration of the box, a_b
+        the smallest), v < v̄ and |q - q_mid| + T v + v²/(2 a_b) < (q⁺ - q⁻)/2 for every joint."""
+        if self._one_sided:
             return True
-        reach = self.dt * v + v * v / (2.0 * self._brake)  # ≥ T|q̇| + ½T²a + q̇'²/(2 a_brake)
-        return bool((q + reach >= self._hi).any() or (q - reach <= self._lo_lim).any())
+        v = np.abs(dq) + self._a_dt
+        reach = v * (self.dt + v * self._inv2b)  # ≥ T|q̇| + ½T²a + q̇'²/(2 a_b)
+        return bool(count_nonzero(np.abs(q - self._mid) + reach >= self._half) or count_nonzero(v >= self._vq))
 
     def _position_upper(self, q, dq, limit, brake, on):
         """The largest q̈ after which q' + max(q̇', 0)²/(2 brake) ≤ limit (module docstring); inf where not ``on``."""
@@ -95,9 +105,8 @@ class JointLimitBox:
         a2 = T * T / (2.0 * brake)
         a1 = 0.5 * T * T + T * dq / brake
         a0 = q + T * dq + dq * dq / (2.0 * brake) - limit
-        disc = a1 * a1 - 4.0 * a2 * a0
-        with np.errstate(invalid="ignore"):
-            root = (-a1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * a2)
+        disc = a1 * a1 - 4.0 * a2 * a0  # finite inputs (the controller's contract): no invalid value below
+        root = (-a1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * a2)
         one_step = 2.0 * (limit - q - T * dq) / (T * T)
         out = np.where(disc >= 0.0, root, one_step)
         return np.where(on, out, np.inf)
@@ -106,16 +115,16 @@ class JointLimitBox:
         """(lb_k, ub_k) for the state (q, q̇) (module docstring)."""
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         T = self.dt
-        with np.errstate(invalid="ignore"):  # inf - inf where a joint has no velocity limit: not on
-            ub = np.where(self._on, np.minimum(self.ub, (self.vmax - dq) / T), self.ub)
-            lb = np.where(self._on, np.maximum(self.lb, (-self.vmax - dq) / T), self.lb)
-        if self._up.any():
+        ub = np.where(self._on, np.minimum(self.ub, (self.vmax - dq) / T), self.ub)  # (v̄ = inf: inf)
+        lb = np.where(self._on, np.maximum(self.lb, (-self.vmax - dq) / T), self.lb)
+        if self._any_up:
             ub = np.minimum(ub, self._position_upper(q, dq, self.upper, self._brake_up, self._up))
-        if self._lo.any():  # the mirror image: q → -q
+        if self._any_lo:  # the mirror image: q → -q
             lb = np.maximum(lb, -self._position_upper(-q, -dq, -self.lower, self._brake_lo, self._lo))
         cross = lb > ub
-        if cross.any():  # (both finite where they cross)
+        if count_nonzero(cross):  # (both finite where they cross)
             with np.errstate(invalid="ignore"):
                 mid = np.clip(0.5 * (lb + ub), self.lb, self.ub)
             lb, ub = np.where(cross, mid, lb), np.where(cross, mid, ub)
-        return np.clip(lb, self.lb, self.ub), np.clip(ub, self.lb, self.ub)
+        lo, hi = self.lb, self.ub  # lb ≥ lo and ub ≤ hi already: only the other side can leave the box
+        return np.minimum(lb, hi), np.maximum(ub, lo)
