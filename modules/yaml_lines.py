@@ -44,7 +44,7 @@ StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-
 
 
 try:  # libyaml's composer (C) for the nodes; the Python one gives the errors (their texts are pinned)
-    class _CComposer(yaml.cyaml.CParser, yaml.resolver.Resolver):  # type: ignore[name-defined,misc]
+    class _CComposer(yaml.cyaml.CParser, yaml.resolver.Resolver):
         """Nodes with StrictLoader's tags (its resolvers, YAML 1.2 floats) from libyaml's parser."""
 
         yaml_implicit_resolvers = StrictLoader.yaml_implicit_resolvers
