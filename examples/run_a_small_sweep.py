@@ -3,7 +3,7 @@
     python examples/run_a_small_sweep.py [--scenarios 4] [--workers 2] [--duration S] [--out runs/small_sweep]
 
 Runs the first ``--scenarios`` scenarios of the shipped ``smoke`` sweep (three arms, five approach
-kinds, sensing and actuation drawn per scenario; six controllers in the same worlds) on a local
+kinds, sensing and actuation drawn per scenario; seven controllers in the same worlds) on a local
 Dask cluster of ``--workers`` processes (0: in this process), writes the streamed table and the
 report into ``--out``, prints each controller's collision count with its 95 % Wilson interval and
 the scenario that came closest for each. ``--duration`` caps every scenario's simulated time (the

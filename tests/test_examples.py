@@ -85,8 +85,8 @@ def test_run_a_small_sweep_fast(tmp_path):
     out = _run(tmp_path, "run_a_small_sweep.py", "--scenarios", "1", "--workers", "0", "--duration", "0.2",
                "--out", "s")
     counts = _sweep_lines(out)
-    assert len(counts) == 6 and all(n == 1 for _, n in counts.values()), out
-    assert (tmp_path / "s" / "results.csv").read_text().count("\n") == 1 + 6  # header + a row per controller
+    assert len(counts) == 7 and all(n == 1 for _, n in counts.values()), out
+    assert (tmp_path / "s" / "results.csv").read_text().count("\n") == 1 + 7  # header + a row per controller
     assert (tmp_path / "s" / "summary.md").exists()
 
 
@@ -94,5 +94,5 @@ def test_run_a_small_sweep_fast(tmp_path):
 def test_run_a_small_sweep(tmp_path):
     out = _run(tmp_path, "run_a_small_sweep.py", "--out", "s")  # 4 scenarios on 2 local Dask workers
     counts = _sweep_lines(out)
-    assert len(counts) == 6 and all(n <= 4 for _, n in counts.values()), out
+    assert len(counts) == 7 and all(n <= 4 for _, n in counts.values()), out
     assert out.startswith("smoke: 4 scenarios run")
