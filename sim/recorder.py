@@ -81,33 +81,7 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, (Number, np.number, np.bool_)) and not isinstance(x, complex)
 
 
-_NAMES: dict[tuple[str, int], tuple[str, ...]] = {}
-
-
-def _names(key: str, n: int) -> tuple[str, ...]:
-    """``key_0 .. key_{n-1}`` (cached: the recorder asks for the same few every step)."""
-    names = _NAMES.get((key, n))
-    if names is None:
-        names = _NAMES[(key, n)] = tuple(f"{key}_{i}" for i in range(n))
-    return names
-
-
-_XYZ: dict[str, tuple[str, str, str]] = {}
-
-
-def _xyz(prefix: str) -> tuple[str, str, str]:
-    """``prefix_x, prefix_y, prefix_z`` (cached)."""
-    names = _XYZ.get(prefix)
-    if names is None:
-        names = _XYZ[prefix] = (f"{prefix}_x", f"{prefix}_y", f"{prefix}_z")
-    return names
-
-
 def _flatten(key: str, value: Any, out: dict[str, Any]) -> None:
-    tv = type(value)
-    if tv is float or tv is str:  # the common cases first (exact types: the checks below are slower)
-        out[key] = value
-        return
     if value is None:
         return
     if _is_number(value):
@@ -121,8 +95,8 @@ def _flatten(key: str, value: Any, out: dict[str, Any]) -> None:
         return
     arr = np.asarray(value)
     if arr.dtype.kind in "biuf" and arr.ndim >= 1:
-        flat = arr.reshape(-1)
-        out.update(zip(_names(key, flat.size), flat.astype(float).tolist()))  # = float(x) per entry
+        for i, x in enumerate(arr.reshape(-1)):
+            out[f"{key}_{i}"] = float(x)
     elif arr.dtype.kind in "biuf":
         out[key] = float(arr)
     else:
@@ -175,11 +149,14 @@ class Recorder:
         for name, c in (contacts or {}).items():
             row[f"contact_{name}"] = float(bool(c))
         for name, p in (points or {}).items():
-            row.update(zip(_xyz(f"p_{name}"), np.asarray(p, dtype=float).reshape(-1)[:3].tolist()))
+            for axis, x in zip("xyz", np.asarray(p, dtype=float)):
+                row[f"p_{name}_{axis}"] = float(x)
         for name, p in (objects or {}).items():
-            row.update(zip(_xyz(f"o_{name}"), np.asarray(p, dtype=float).reshape(-1)[:3].tolist()))
+            for axis, x in zip("xyz", np.asarray(p, dtype=float)):
+                row[f"o_{name}_{axis}"] = float(x)
         for name, p in (seen or {}).items():
-            row.update(zip(_xyz(f"seen_{name}"), np.asarray(p, dtype=float).reshape(-1)[:3].tolist()))
+            for axis, x in zip("xyz", np.asarray(p, dtype=float)):
+                row[f"seen_{name}_{axis}"] = float(x)
         if tracking_error is not None:
             row["tracking_error"] = float(tracking_error)
         if control_time is not None:
@@ -227,13 +204,10 @@ class Recorder:
         return rec
 
     def _append(self, row: dict[str, Any]) -> None:
-        cols, text = self._columns, self._text_columns
         for k, v in row.items():
-            if k not in cols:
-                cols[k] = None
-            tv = type(v)
-            if tv is str or (tv is not float and isinstance(v, str)):
-                text.add(k)
+            self._columns.setdefault(k, None)
+            if isinstance(v, str):
+                self._text_columns.add(k)
         self._rows.append(row)
         self._arrays = None
 

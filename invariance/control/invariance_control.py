@@ -341,9 +341,9 @@ class InvarianceController:
         """This step's box lb ≤ U ≤ ub (the joint limits' box), for the QP and SOCP solvers too."""
         self.lb, self.ub = lb, ub
         self._lb_tol, self._ub_tol = lb - 1e-12, ub + 1e-12
-        for solver in (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box):
-            if solver is not None:
-                solver.set_bounds(lb, ub)
+        solvers = (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box)
+        for solver in {id(x): x for x in solvers if x is not None}.values():  # _qp is often _osqp
+            solver.set_bounds(lb, ub)
 
     def _clip(self, u):
         return np.minimum(np.maximum(u, self.lb), self.ub)

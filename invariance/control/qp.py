@@ -398,7 +398,22 @@ class _ClarabelFamily:
         return (x if np.isfinite(x).all() else None), _clarabel_status(sol), int(sol.iterations)
 
 
-class ClarabelCorrection:
+class _FamilyBounds:
+    """set_bounds for the solvers that keep a :class:`_ClarabelFamily` (``n``, ``lb``, ``ub``, ``_family``)."""
+
+    n: int
+    lb: np.ndarray
+    ub: np.ndarray
+    _family: _ClarabelFamily | None
+
+    def set_bounds(self, lb, ub) -> None:
+        """New box lb ≤ U ≤ ub for the next solves (the same finite entries)."""
+        self.lb, self.ub = _bounds(self.n, lb, ub)
+        if self._family is not None:
+            self._family.set_bounds(self.lb, self.ub)
+
+
+class ClarabelCorrection(_FamilyBounds):
     """(5.2.15) by Clarabel: one solver per number of rows, built once, then data updates."""
 
     name = "clarabel"
@@ -408,12 +423,6 @@ class ClarabelCorrection:
         self.lb, self.ub = _bounds(n, lb, ub)
         self.tol = tol
         self._family: _ClarabelFamily | None = None
-
-    def set_bounds(self, lb, ub) -> None:
-        """New box lb ≤ U ≤ ub for the next solves (the same finite entries)."""
-        self.lb, self.ub = _bounds(self.n, lb, ub)
-        if self._family is not None:
-            self._family.set_bounds(self.lb, self.ub)
 
     def solve(self, u_nom, A, b) -> QPResult:
         """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (Clarabel)."""
@@ -494,7 +503,7 @@ def socp_analytic(A_p, r: float, tol: float = 1e-12) -> QPResult:
     return QPResult(-r * a / na, SolveStatus.SOLVED, "socp_analytic", time.perf_counter() - t0)
 
 
-class ClarabelSocp:
+class ClarabelSocp(_FamilyBounds):
     """min A_p U s.t. ‖U‖ ≤ r (5.3.29), lb ≤ U ≤ ub and optionally G U ≤ h, by Clarabel; the
     solvers are kept per number of rows of G and updated (see :class:`_ClarabelFamily`).
 
@@ -507,12 +516,6 @@ class ClarabelSocp:
         self.lb, self.ub = _bounds(n, lb, ub)
         self.tol = tol
         self._family: _ClarabelFamily | None = None
-
-    def set_bounds(self, lb, ub) -> None:
-        """New box lb ≤ U ≤ ub for the next solves (the same finite entries)."""
-        self.lb, self.ub = _bounds(self.n, lb, ub)
-        if self._family is not None:
-            self._family.set_bounds(self.lb, self.ub)
 
     def solve(self, A_p, G=None, h=None) -> QPResult:
         """(5.3.29): min A_p U s.t. ‖U‖ ≤ r, lb ≤ U ≤ ub and, if given, G U ≤ h (Clarabel)."""
