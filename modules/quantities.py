@@ -19,6 +19,7 @@ time step           [1e-5, 0.1] s                               ``dt``
 duration            (0, 3600] s                                 ``duration``
 speed               [0, 100] m/s                                ``speed``
 gain                [0, 1e6], finite                            ``k_p``, ``gain``
+joint acceleration  (0, 1e5] rad/s²                             ``acceleration_limit``
 ==================  ==========================================  ===============================
 """
 from __future__ import annotations
@@ -43,6 +44,7 @@ MAX_JOINT_SPEED_DEG = 36000.0  # [deg/s] (100 turns per second)
 MAX_GEAR_RATIO = 1e4
 MAX_STIFFNESS = 1e12  # [N m/rad]
 MAX_COUNT = 10_000_000  # samples, solves
+MAX_JOINT_ACCEL = 1e5  # [rad/s^2]
 
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]  # a finite number, not a bool, not a str
@@ -63,6 +65,7 @@ PositiveSpeed = Annotated[Finite, Gt(0), Le(MAX_SPEED)]
 Gain = Annotated[Finite, Ge(0), Le(MAX_GAIN)]
 PositiveGain = Annotated[Finite, Gt(0), Le(MAX_GAIN)]
 Count = Annotated[StrictInt, Gt(0), Le(MAX_COUNT)]
+JointAcceleration = Annotated[Finite, Gt(0), Le(MAX_JOINT_ACCEL)]  # [rad/s^2]
 
 Vec3 = tuple[Finite, Finite, Finite]
 Position3 = tuple[Length, Length, Length]

@@ -49,6 +49,7 @@ from modules.quantities import (
     Duration,
     Finite,
     Gain,
+    JointAcceleration,
     Length,
     NonNegativeLength,
     Position3,
@@ -465,8 +466,10 @@ class ExperimentSpec(_Strict):
     ``mode: kinematic`` (default): the commanded motion is followed exactly. ``mode: dynamic``: the
     command becomes a joint reference tracked by the model-based joint PID through PyBullet torque
     control with the rotor inertia emulated (``actuation:``, :class:`ActuationSpec`; only with
-    ``mode: dynamic``). ``sensing:`` (:class:`SensingSpec`): what the controllers see of the
-    objects; the world, the recording and the metrics use the truth."""
+    ``mode: dynamic``). ``acceleration_limit`` [rad/s²]: the joints' acceleration capability, for
+    every controller and either command (velocity commands ramped at it; None: unlimited).
+    ``sensing:`` (:class:`SensingSpec`): what the controllers see of the objects; the world, the
+    recording and the metrics use the truth."""
 
     kind: Literal["safety"] = "safety"
     name: str
@@ -480,6 +483,10 @@ class ExperimentSpec(_Strict):
     duration: Duration
     dt: TimeStep = 1e-3
     mode: Literal["kinematic", "dynamic"] = "kinematic"
+    # [rad/s²] every joint's acceleration capability, the same for every controller: an acceleration
+    # command is clipped to it, a velocity command ramped at it (sim.world); None: unlimited (a velocity
+    # command is then followed within one step, as the thesis's velocity-level experiments assume)
+    acceleration_limit: Optional[JointAcceleration] = None
     control_points: list[ControlPointSpec] = Field(min_length=1)
     focus_point: Optional[str] = None
     objects: list[ObjectSpec] = Field(default_factory=list)

@@ -321,7 +321,7 @@ def simulate(spec: ExperimentSpec, data: dict | None = None, urdf_dir: str | Pat
         resolved_controllers.append(entry)
         recorder = Recorder(spec.dt)
         with World(urdf, base_position=base[:3, 3], base_orientation=quat, dt=spec.dt, mode=spec.mode,
-                   command=controller.command.value, q0=q0) as world:
+                   command=controller.command.value, q0=q0, acceleration_limits=spec.acceleration_limit) as world:
             if spec.mode == "dynamic":
                 act = spec.actuation or ActuationSpec()
                 JointServo(world, robot, pid_rate=act.pid_rate, bandwidth=act.bandwidth, feedforward=act.feedforward)

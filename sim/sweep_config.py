@@ -36,6 +36,7 @@ from modules.quantities import (
     MAX_DURATION,
     Duration,
     Finite,
+    JointAcceleration,
     NonNegativeLength,
     PositiveLength,
     PositiveSpeed,
@@ -146,12 +147,15 @@ class SensingAxis(_Strict):
 class ActuationAxis(_Strict):
     """Kinematic (commanded motion followed exactly) or dynamic (PyBullet torque control through the
     joint PID, rotors emulated) with weights; the dynamic mode's PID rate [Hz] (a whole multiple of
-    1/dt) and closed-loop bandwidth [Hz] (None: the PID design's default)."""
+    1/dt) and closed-loop bandwidth [Hz] (None: the PID design's default); the joints' acceleration
+    capability [rad/s²] in either mode, the same for every controller (None: unlimited; the
+    experiment's ``acceleration_limit``)."""
 
     kinematic: Weight = 1.0
     dynamic: Weight = 0.0
     pid_rate: Hz = 4000.0
     bandwidth: Optional[Hz] = None
+    acceleration_limit: Optional[JointAcceleration] = None
 
     @model_validator(mode="after")
     def _some(self):

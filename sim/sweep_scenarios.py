@@ -194,6 +194,8 @@ def _actuation(rng: np.random.Generator, sweep: Sweep, data: dict) -> dict:
         return {"mode": "kinematic"}
     mode = _choice(rng, ["kinematic", "dynamic"], [axis.kinematic, axis.dynamic])
     data["mode"] = mode
+    if axis.acceleration_limit is not None:
+        data["acceleration_limit"] = axis.acceleration_limit
     if mode == "dynamic":
         data["actuation"] = {"pid_rate": axis.pid_rate, "bandwidth": axis.bandwidth}
     return {"mode": mode}

@@ -13,7 +13,10 @@ Joints and q
 Commands and limits (the same in both modes)
     Each :meth:`World.step` applies one command for ``dt`` seconds of simulated time.
 
-    - ``command="velocity"``: u is a joint velocity. It is clipped to the velocity limits and then
+    - ``command="velocity"``: u is a joint velocity. With ``acceleration_limits`` it is first
+      clipped to what the joint reaches from its velocity in one step at that acceleration
+      (|u - q̇| ≤ a_max dt: the ramp of a real drive's velocity interface; without, the velocity
+      jumps to u within the step, at any acceleration). It is then clipped to the velocity limits and
       to the velocity that reaches a position limit in exactly one step,
       ``(lower - q)/dt <= u <= (upper - q)/dt``, so the joint stops *at* the limit and is held
       there while the command pushes outward; it leaves the limit as soon as the command points
@@ -130,7 +133,8 @@ class World:
     mode: "kinematic" or "dynamic". command: "velocity" or "acceleration".
     q0, dq0: initial joint state (default zeros; q0 must satisfy the position limits).
     joint_names: order of q by joint name (default: PyBullet order of the movable joints).
-    acceleration_limits: optional |ddq| bounds for acceleration commands.
+    acceleration_limits: optional |ddq| bounds [rad/s²], the joints' acceleration capability for either
+        command (an acceleration command is clipped to them, a velocity command ramped at them).
     gravity: world gravity, used in dynamic mode only.
     max_force: motor force/torque bound in dynamic mode (default: the URDF effort limits).
     object_collisions: let objects collide physically with the robot (dynamic mode).
@@ -178,6 +182,7 @@ class World:
             self.close()
             raise
         self.acceleration_limits = self._per_joint(acceleration_limits, np.inf, "acceleration_limits")
+        self._ramped = bool(np.isfinite(self.acceleration_limits).any())  # velocity commands ramped (_ramp)
         forces = np.array([j.effort_limit for j in self.joints]) if max_force is None else \
             self._per_joint(max_force, np.inf, "max_force")
         self.max_force = forces
@@ -312,9 +317,16 @@ class World:
     def _integrate(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q, dq) after one step of the (limited) command u from (q, dq): the kinematic mode's law."""
         if self.command_type == "velocity":
-            v = self.limit_velocity(u, q)
+            v = self.limit_velocity(self._ramp(u, dq), q)
             return np.clip(q + v * self.dt, self.lower, self.upper), v
         return self._integrate_acceleration(q, dq, u)
+
+    def _ramp(self, v: np.ndarray, v0: np.ndarray) -> np.ndarray:
+        """A velocity command v reached from v0 at most at the acceleration limits within one step."""
+        if not self._ramped:
+            return v
+        step = self.acceleration_limits * self.dt
+        return np.clip(v, v0 - step, v0 + step)
 
     def _integrate_acceleration(self, q: np.ndarray, dq: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Exact constant-acceleration step with velocity saturation and inelastic position stops."""
@@ -351,7 +363,7 @@ class World:
             self._read_joint_states()
         else:
             if self.command_type == "velocity":
-                v = self.limit_velocity(u, self._q)
+                v = self.limit_velocity(self._ramp(u, self._v_ref), self._q)
             else:
                 v = self.limit_velocity(self._v_ref + u * self.dt, self._q)
             self._v_ref = v

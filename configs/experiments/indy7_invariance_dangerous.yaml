@@ -20,13 +20,15 @@ controller_defaults:
   invariance:
     constraints:
       - type: danger_field  # the kinetostatic danger field (5.4.31)
-        k1: 0.15  # static safety distance: h_r = k1/‖x‖ ≤ 1 keeps ‖x‖ ≥ 0.15 m
+        k1: 0.15  # static safety distance: h_r = k1/‖x‖ ≤ 1 keeps ‖x‖ ≥ 0.15 m from the centre
         k2: 0.05
         gamma: 1.0
         eps: 0.001
         threshold: 1.0
         preparatory: {k: 0.0, lam_tar: 1.0, threshold: 0.3, weight: kinematic}
-    controller: {solver: osqp, socp_solver: analytic, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0}
+    # object_size: false: x runs to the ball's centre, as the thesis's x (a point object, section 5.3.1)
+    controller: {solver: osqp, socp_solver: analytic, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0,
+                 object_size: false}
     nominal: {q_ref: q0, kp: 4.0, kd: 4.0}
 controllers:
   - {label: repulsive only, invariance: {controller: {use_preparatory: false}}, color: tab:gray}

@@ -72,7 +72,9 @@ axes:
     speed: [0.1, 1.5]
     miss: [0.0, 0.15]
   sensing: {ideal: 0.25, rate: [30.0, 1000.0], latency: [0.0, 0.05], noise: [0.0, 0.005]}
-  actuation: {kinematic: 0.8, dynamic: 0.2, pid_rate: 4000.0}
+  # every controller drives the same arm: joints accelerate at most 40 rad/s² (the invariance
+  # controllers' input box), a velocity command (damper, CBF, chapter 4) is ramped at that rate
+  actuation: {kinematic: 0.8, dynamic: 0.2, pid_rate: 4000.0, acceleration_limit: 40.0}
 report:
   speed_bands: [0.4, 0.7]
   min_initial_distance: 0.02

@@ -16,7 +16,9 @@ point motion of :mod:`invariance.measures.point_motion` is evaluated in C instea
   solver's sign, as the ridge rule sign(0) := +1 needs) with the degeneracy rule of
   :func:`invariance.measures.manipulability.eigen_decomposition` (|λi - λj| <= EIG_GAP_RTOL·max(|λ1|, 1e-300));
 * every constraint's pair function (unchanged: :meth:`Constraint.pair_function`) on
-  x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph.
+  x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph, x taken from
+  the object's surface when the pair has a clearance radius r (:mod:`~invariance.constraints.constraint_set`,
+  "Object size": x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖; r = 0 leaves x as it is, bit for bit).
 
 The point motion, the manipulability slots, the eigen-rates and each constraint's pairs are CasADi
 ``map``s (:func:`invariance.codegen.mapped_kernel.map_points`: loops in the generated C), so the
@@ -40,6 +42,7 @@ import numpy as np
 from invariance.codegen.compiler import CompiledFunction, segments
 from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_kinematics
+from invariance.constraints.constraint_set import SURFACE_FLOOR
 from invariance.constraints.design import JointConstraint
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.measures.result import EIG_GAP_RTOL
@@ -124,7 +127,8 @@ class ConstraintKernel:
     Buffer layout (one float64 vector): q, q̇, [M⁻¹, C (n² each, row-major) if a dynamic-weight
     preparatory constraint exists], eigenvalues (S, 3), eigenvectors (S, 3, 3) of the S
     manipulability slots, object positions, velocities, accelerations (K, 3 each), the points'
-    local positions p_loc (P, 3) in their parent joint frames (:attr:`local`), parameters of every
+    local positions p_loc (P, 3) in their parent joint frames (:attr:`local`), the clearance radii r
+    (P, K) per (point, object) (:attr:`ro`), parameters of every
     entry (N_e, n_params) in entry order. Output of the constraint call: rows (m, n + 2),
     λ1-repeated flag per row (m), then per point p (P, 3), ṗ (P, 3), J_v (P, 3, n), J̇_v (P, 3, n),
     J̇_v q̇ (P, 3), R (P, 3, 3) (C order)."""
@@ -155,7 +159,8 @@ class ConstraintKernel:
         if dynamic:
             sizes += [("Minv", n * n), ("C", n * n)]
         self.n_prefix = sum(s for _, s in sizes)
-        sizes += [("lam", 3 * S), ("U", 9 * S), ("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K), ("local", 3 * P)]
+        sizes += [("lam", 3 * S), ("U", 9 * S), ("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K), ("local", 3 * P),
+                  ("ro", P * K)]
         npars = []
         for k, (e, _, _, N) in enumerate(layout):  # the parameters of every entry, (N_e, n_params) each
             c = e.constraint
@@ -205,6 +210,7 @@ class ConstraintKernel:
         XO = ca.reshape(z[xo_a:xo_a + 3 * K], 3, K)
         VO = ca.reshape(z[vo_a:vo_a + 3 * K], 3, K)
         AO = ca.reshape(z[ao_a:ao_a + 3 * K], 3, K)
+        ro_a = seg["ro"][0]
         rows_out: list[ca.DM | ca.MX] = []
         rep_out: list[ca.DM | ca.MX] = []
         for (e, _, _, N), (op, _, npar) in zip(layout, self.param_offsets):
@@ -216,7 +222,11 @@ class ConstraintKernel:
                     rep_out.append(ca.DM.zeros(c.n_out))
                 continue
             P_e, O_e = [int(p) for p in e.points], [int(o) for o in e.objects]
-            zz = [pos[:, P_e] - XO[:, O_e], pdot[:, P_e] - VO[:, O_e], Jv_all[:, P_e], a0_all[:, P_e] - AO[:, O_e],
+            x_c = pos[:, P_e] - XO[:, O_e]  # from the object's position
+            r_e = z[[ro_a + p * K + o for p, o in zip(P_e, O_e)]].T  # (1, N) the pairs' clearance radii
+            d_c = ca.sqrt(ca.sum1(x_c * x_c))
+            x = x_c * ca.repmat(ca.fmax(d_c - r_e, SURFACE_FLOOR) / d_c, 3, 1)  # from the object's surface
+            zz = [x, pdot[:, P_e] - VO[:, O_e], Jv_all[:, P_e], a0_all[:, P_e] - AO[:, O_e],
                   ca.reshape(z[op:op + N * npar], npar, N)]  # the entry's parameters (N, npar) row-major
             if isinstance(c, PreparatoryConstraint):
                 si = [slot_index[(p, c.weight)] for p in P_e]
@@ -247,6 +257,7 @@ class ConstraintKernel:
         self.ao = views["ao"].reshape(K, 3)
         self.local = views["local"].reshape(P, 3)  # p_loc of every point, parent joint frame
         self.local[...] = cps.local_positions
+        self.ro = views["ro"].reshape(P, K)  # clearance radius r per (point, object), 0: from the position
         self.params = [views[("params", k)].reshape(N, npar) for k, (N, npar) in enumerate(npars)]
         mn = m * (n + 2)
         self.out_rows = (0, mn)

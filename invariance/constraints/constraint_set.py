@@ -7,6 +7,20 @@ function over its pairs (CasADi ``map``), stacks everything into one CasADi Func
 packed input and one packed output, and compiles it (:mod:`invariance.codegen.compiler`, cached on disk
 by a hash of the generated code, i.e. keyed by the constraint set and its sizes).
 
+**Object size.** x = p - x_obj runs to the object's *position* (the thesis's x, section 5.3.1: a point
+object). Given a clearance radius r per (point, object) (``evaluate(clearance=)``), x runs from the
+object's *surface* instead,
+
+    x_s = x · max(‖x‖ - r, SURFACE_FLOOR) / ‖x‖,       ‖x_s‖ = ‖x‖ - r  (the gap to a sphere of radius r),
+
+and ẋ, ẍ stay those of the object's material motion (the nearest surface point c + r x/‖x‖ also slides
+tangentially, by r (I - x̂x̂ᵀ)ẋ/‖x‖; the rows neglect that slide, as whole-body mode neglects the slide
+of the link's witness point, :mod:`invariance.control.whole_body_invariance`: the radial part, all of
+a distance term's rate, is exact). A sphere's r is its radius (:func:`object_radii`), grown by a
+tracker's position margin (:mod:`invariance.tracking`) when the object is sensed, so a field's k1 is
+then a gap in metres between surfaces whatever the object's size and the sensing. r = 0 gives x
+exactly (bit for bit).
+
 Per control step (:meth:`ConstraintEvaluator.evaluate`): one Pinocchio pass for the points
 (:mod:`invariance.measures.point_motion`), the major eigen-pair and its time derivative for points with a
 preparatory constraint (:mod:`invariance.measures.eigen_rates`, A.3 along Ȧ), packing into the input
@@ -36,6 +50,7 @@ from invariance.errors import (
     InputShapeError,
     UnknownParameterError,
 )
+from invariance.measures.body_geometry import shape_key
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.eigen_rates import inverse_mass_rate, major_axis_rates
 from invariance.measures.linalg import eigh_into
@@ -46,6 +61,7 @@ log = logging.getLogger(__name__)
 
 
 FAR_AWAY = 1e6  # [m] where absent objects are put: their rows are inactive, their values finite
+SURFACE_FLOOR = 1e-4  # [m] the least ‖x‖ from a surface (at and through contact h stays finite, past its threshold)
 
 
 def object_arrays(objects: Sequence[ObjectState] | None, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -57,6 +73,19 @@ def object_arrays(objects: Sequence[ObjectState] | None, K: int) -> tuple[np.nda
         raise InputShapeError("objects", f"at least {K} object states (the constraint set has {K} objects)",
                               f"{len(objects)}", "ConstraintEvaluator.evaluate")
     return stack(objects[:K])
+
+
+def object_radii(objects: Sequence[ObjectState] | None, K: int) -> np.ndarray:
+    """(K,) the clearance radius of each of the first K objects (module docstring, "Object size"): a
+    sphere's radius (``shape`` a sphere, or no shape: ``radius``), 0 for a capsule or box (x then runs to
+    the position; whole-body mode gives those their exact gap,
+    :class:`~invariance.control.whole_body_invariance.WitnessPlacement`) and for absent objects."""
+    r = np.zeros(K)
+    for i, o in enumerate((objects or [])[:K]):
+        key = shape_key(o)
+        if key[0] == "sphere":
+            r[i] = key[1]
+    return r
 
 
 @dataclass
@@ -259,6 +288,7 @@ class ConstraintEvaluator:
         self.m = len(rows)
         self.partner = self._partners()
         self._kernel = None
+        self._ro_set = False  # clearance radii written into the kernel's buffer (reset to 0 when dropped)
         if kernel:
             from invariance.constraints.constraint_kernel import ConstraintKernel
 
@@ -342,12 +372,14 @@ class ConstraintEvaluator:
             self._kernel.local[...] = local
 
     def evaluate(self, q, dq, objects: Sequence[ObjectState] | None = None,
-                 input: str = "acceleration") -> ConstraintValues:
+                 input: str = "acceleration", clearance=None) -> ConstraintValues:
         """y, A, b of all rows at (q, q̇) for U = q̈ (5.1.10) or U = τ (5.1.9).
 
         q, q̇ must have shape (n,) (:class:`~invariance.errors.InputShapeError` otherwise, never
         broadcast). ``objects``: the states of the set's objects (at least ``n_objects``; extra ones are
-        ignored); None or empty puts them far away (their rows inactive)."""
+        ignored); None or empty puts them far away (their rows inactive). ``clearance``: None (x to the
+        objects' positions) or the clearance radii r [m], (K,) per object (e.g. :func:`object_radii`) or
+        (P, K) per (point, object): x from the objects' surfaces (module docstring, "Object size")."""
         if input != "acceleration" and input != "torque":
             raise ConfigurationError(f"input must be 'acceleration' or 'torque', got {input!r}")
         n = self.n
@@ -355,9 +387,13 @@ class ConstraintEvaluator:
         if sq != (n,) or sdq != (n,):  # never broadcast (a scalar or (n, 1) would be, silently)
             bad = "q" if sq != (n,) else "dq"
             raise InputShapeError(bad, (n,), sq if bad == "q" else sdq, "ConstraintEvaluator.evaluate")
+        ro = self._clearance(clearance)
         if self._kernel is None:
-            return self._evaluate_pairs(q, dq, objects, input)
+            return self._evaluate_pairs(q, dq, objects, input, ro)
         k, m = self._kernel, self.m
+        if ro is not None or self._ro_set:
+            k.ro[...] = 0.0 if ro is None else ro
+            self._ro_set = ro is not None
         k.q[:] = q
         k.dq[:] = dq
         if k.dynamic:
@@ -386,7 +422,21 @@ class ConstraintEvaluator:
                                 prep_repeated=out[mn:mn + m] != 0.0, input=input,
                                 motion=_LazyMotion(out, k.out_motion))
 
-    def _evaluate_pairs(self, q, dq, objects, input) -> ConstraintValues:
+    def _clearance(self, clearance) -> np.ndarray | None:
+        """``clearance`` of :meth:`evaluate` as (P, K) radii (None: none)."""
+        if clearance is None:
+            return None
+        P, K = len(self.cset.points), max(self.cset.n_objects, 1)
+        r = np.asarray(clearance, float)
+        if r.shape == (K,):
+            r = np.broadcast_to(r, (P, K))
+        elif r.shape != (P, K):
+            raise InputShapeError("clearance", f"({K},) or ({P}, {K})", r.shape, "ConstraintEvaluator.evaluate")
+        if not np.isfinite(r).all() or (r < 0.0).any():
+            raise ConfigurationError(f"clearance radii must be finite and >= 0, got {np.asarray(clearance).tolist()}")
+        return r
+
+    def _evaluate_pairs(self, q, dq, objects, input, ro=None) -> ConstraintValues:
         q = np.asarray(q, float)
         dq = np.asarray(dq, float)
         n = self.n
@@ -409,7 +459,11 @@ class ConstraintEvaluator:
                 prep_rep.append(np.zeros(c.n_out, bool))
                 continue
             P, O = e.points, e.objects
-            V[:, 0:3] = st.positions[P] - xo[O]
+            x = st.positions[P] - xo[O]
+            if ro is not None:  # from the surface (module docstring, "Object size"), as the kernel
+                d = np.linalg.norm(x, axis=1)
+                x = x * (np.maximum(d - ro[P, O], SURFACE_FLOOR) / d)[:, None]
+            V[:, 0:3] = x
             V[:, 3:6] = st.velocities[P] - vo[O]
             V[:, 6:6 + 3 * n] = st.Jv[P].transpose(0, 2, 1).reshape(N, 3 * n)
             V[:, 6 + 3 * n:9 + 3 * n] = st.Jdot_dq[P] - ao[O]

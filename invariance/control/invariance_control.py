@@ -141,7 +141,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 from numpy import count_nonzero
 
-from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
+from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues, object_radii
 from invariance.constraints.design import ConstraintKind
 from invariance.control.joint_box import JointLimitBox, JointLimits
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
@@ -212,6 +212,10 @@ class InvarianceSettings:
     # the joint limits (the controller's ``limits=``) narrow the box of U = q̈ every step to the inputs
     # after which they can still be kept (invariance.control.joint_box); False: the fixed box only
     joint_limits: bool = True
+    # x from the objects' surfaces (invariance.constraints.constraint_set, "Object size"): a sphere's
+    # radius (a sensed object's grown by the tracker's margin), each link's exact gap in whole-body
+    # mode; False: x to the objects' positions (the thesis's point objects)
+    object_size: bool = True
 
 
 @dataclass
@@ -345,6 +349,15 @@ class InvarianceController:
         for solver in {id(x): x for x in solvers if x is not None}.values():  # _qp is often _osqp
             solver.set_bounds(lb, ub)
 
+    def _clearance(self, objects):
+        """The clearance radii of this step's rows (None: x to the objects' positions; settings'
+        ``object_size``): the witness pairs' gaps in whole-body mode, the spheres' radii otherwise."""
+        if not self.s.object_size or not objects or self._n_objects is None:
+            return None
+        if self._placement is not None:
+            return self._placement.clearance
+        return object_radii(objects, max(self._n_objects, 1))
+
     def _clip(self, u):
         return np.minimum(np.maximum(u, self.lb), self.ub)
 
@@ -418,7 +431,8 @@ class InvarianceController:
         try:
             if self._placement is not None:  # whole-body mode: each link's witness points (coal)
                 self._placement.place(q, objects)
-            vals = self.ev.evaluate(q, dq, objects, input=self.s.input)
+            ro = self._clearance(objects)  # passed only when there is one (evaluators without it keep working)
+            vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
         except Exception as exc:  # noqa: BLE001 - never raise in the loop
             log.warning("constraint evaluation failed: %s", exc)
             u = self._brake(dq)

@@ -40,12 +40,13 @@ finite differences. Where the witness set is not a point (parallel faces) or the
 changes, p_lk jumps: y is continuous (a minimum of continuous functions), its rate is that of one
 side.
 
-**Object size.** As for fixed control points, the object's radius does not enter h: x runs to the
-object's centre, so the danger field's k1 is a safety distance from the centre (k1/‖x‖ ≤ 1 keeps
-‖x‖ ≥ k1, i.e. a surface gap ≥ k1 - r for a sphere of radius r). The whole body changes *which* point
-of the arm is protected (each link's nearest point instead of the fixed ones), not what h measures.
-For non-spherical objects (capsule, box) p_lk is the link point nearest to the object's surface,
-and x runs from the object's position to it.
+**Object size.** With the controller's ``object_size`` (the default) x runs from the object's
+surface (:mod:`invariance.constraints.constraint_set`, "Object size"): the pair (l, k) gets the
+clearance radius r_lk = ‖p_lk - x_obj,k‖ - d_lk (:attr:`WitnessPlacement.clearance`, d_lk coal's
+gap), so ‖x‖ = d_lk, the gap between the link and the object's surface, for every shape: a sphere's
+radius (grown by a tracker's margin when sensed), the extent of a capsule or box toward p_lk. The
+danger field's k1 is then a gap in metres between surfaces (k1/‖x‖ ≤ 1 keeps d_lk ≥ k1). Without
+``object_size`` x runs from the object's position to p_lk, as the thesis's x for a point object.
 
 **λ_tar** of the preparatory constraint: one value per link (per point (l, k), the link's value),
 e.g. factor · sup λ1 over the link's geometry (:func:`~invariance.measures.whole_body.body_lambda_supremum`,
@@ -107,6 +108,7 @@ class WitnessPlacement:
             raise ConfigurationError(f"whole-body invariance: the points' parent joints {parents.tolist()} are not "
                                      f"the body's links {body.links.tolist()} (body_points)")
         self.local = np.array(evaluator.motion.cps.local_positions)  # (P, 3), the last placement
+        self.clearance = np.zeros((P, self.K))  # (P, K) the pairs' clearance radii (module docstring, "Object size")
         self.witnesses: Witnesses | None = None  # of the last step with objects
 
     def place(self, q: np.ndarray, objects: Sequence[ObjectState] | None) -> None:
@@ -122,3 +124,8 @@ class WitnessPlacement:
         links = np.repeat(np.arange(L), Kp)
         local[:, :Kp] = self.body.local(links, w.robot_points.reshape(L * Kp, 3)).reshape(L, Kp, 3)
         self.ev.set_local_positions(self.local)
+        # r_lk = ‖p_lk - x_obj,k‖ - d_lk: x from the object's surface then has the length of coal's gap d_lk
+        centres = np.array([o.position for o in objs])  # (Kp, 3)
+        r = np.linalg.norm(w.robot_points - centres[None], axis=2) - w.distance  # (L, Kp)
+        own = self.clearance.reshape(L, self.K, self.K)  # point l·K + k, object k: the diagonal
+        own[:, np.arange(Kp), np.arange(Kp)] = np.maximum(r, 0.0)

@@ -7,7 +7,9 @@ Scenario 132 (modman6, 0.86 m/s toward cp3 along its singular direction, sensed 
 preparatory row considered only once its repulsive row is in I, ``prep_horizon: 0``) the recovery
 starts 0.22 s before contact and the ball hits the elbow (min distance -7.6 mm); with the
 preparatory takeover (``prep_horizon: auto``, 0.28 s at 40 rad/s²) it starts at first sight and the
-arm keeps 48 mm.
+arm keeps 48 mm. Both with x to the ball's centre (``object_size: false``); with x from its surface
+(the default, the ball's radius and the tracker's margin in the rows) the danger rows act earlier:
+the thesis's rule keeps 24 mm, the takeover 39 mm.
 """
 from __future__ import annotations
 
@@ -21,10 +23,11 @@ from sim.sweep_scenarios import scenario
 LABEL = "invariance + preparatory"
 
 
-def _experiment(k: int, horizon) -> Experiment:
+def _experiment(k: int, horizon, object_size: bool = True) -> Experiment:
     data = dict(scenario(load_sweep("approach"), k).data)
     ctl = next(c for c in data["controllers"] if c["label"] == LABEL)
     ctl["invariance"]["controller"]["prep_horizon"] = horizon
+    ctl["invariance"]["controller"]["object_size"] = object_size
     data["controllers"] = [ctl]
     return Experiment.from_spec(validate_experiment(data))
 
@@ -36,12 +39,13 @@ def test_scenario_132_is_a_singular_approach_toward_cp3():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("horizon, collides", [(0.0, True), ("auto", False)])
-def test_scenario_132_needs_the_preparatory_takeover(horizon, collides):
-    m = _experiment(132, horizon).run().metrics[LABEL]
+@pytest.mark.parametrize("horizon, object_size, collides", [(0.0, False, True), ("auto", False, False),
+                                                           ("auto", True, False)])
+def test_scenario_132_needs_the_preparatory_takeover(horizon, object_size, collides):
+    m = _experiment(132, horizon, object_size).run().metrics[LABEL]
     assert m["collision"] is collides, m
     if not collides:
-        assert m["min_distance"] > 0.02
+        assert m["min_distance"] > 0.03
 
 
 @pytest.mark.parametrize("bad", [-0.1, "soon", "inf"])

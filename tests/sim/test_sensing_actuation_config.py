@@ -78,3 +78,18 @@ def test_override_errors_name_the_override(tmp_path):
         load_experiment(path, ["dt=0.002", "actuation.pid_rate=4100"])
     with pytest.raises(ExperimentConfigError, match=r"^--set sensing\.noise=0\.5: field 'sensing\.noise'.*0\.1"):
         load_experiment(path, ["sensing.noise=0.5"])
+
+
+def test_the_acceleration_limit_is_checked(tmp_path):
+    """``acceleration_limit`` [rad/s²]: None by default, a positive number, named with its line when
+    wrong (the world ramps velocity commands at it: tests/sim/test_world.py)."""
+    spec, _ = load_experiment(_write(tmp_path))
+    assert spec.acceleration_limit is None
+    spec, _ = load_experiment(_write(tmp_path), ["acceleration_limit=40.0"])
+    assert spec.acceleration_limit == 40.0
+    path = tmp_path / "bad.yaml"
+    path.write_text(_write(tmp_path).read_text().replace("mode: dynamic\n", "mode: dynamic\nacceleration_limit: -3\n"))
+    with pytest.raises(ExperimentConfigError) as err:
+        load_experiment(path)
+    assert str(err.value).startswith(f"{path}:6: field 'acceleration_limit': ")
+    assert "greater than 0" in str(err.value)

@@ -7,6 +7,7 @@ import socket
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -446,3 +447,27 @@ def test_ctrl_c_stops_a_sweep_on_a_local_cluster_its_workers_too_and_keeps_the_r
     assert not {p for p in workers if _alive(p)}
     kept = read_rows(out / RESULTS)
     assert kept and len(kept) < 80 and len(kept) % 2 == 0  # whole scenarios only
+
+
+def test_the_acceleration_limit_reaches_every_scenario_and_ramps_velocity_commands(tmp_path):
+    """``axes.actuation.acceleration_limit`` goes into every scenario (either mode) and the world ramps
+    the velocity damper's commands at it; without it the damper's velocity jumps within one step."""
+    text = TINY + "  actuation: {kinematic: 1, dynamic: 1, acceleration_limit: 40.0}\n"
+    sweep = load_sweep(_write(tmp_path, text))
+    assert all(scenario(sweep, k).data["acceleration_limit"] == 40.0 for k in range(4))
+    assert "acceleration_limit" not in scenario(load_sweep(_write(tmp_path, TINY, "free.yaml")), 0).data
+    jumps = {}
+    for limit in (None, 40.0):
+        path = export_scenario(sweep, 1, tmp_path / f"s1_{limit}.yaml")
+        data = yaml.safe_load(path.read_text())
+        data["mode"] = "kinematic"
+        data["controllers"] = [c for c in data["controllers"] if c["label"] == "velocity damper"]
+        data.pop("actuation", None)
+        if limit is None:
+            data.pop("acceleration_limit")
+        path.write_text(yaml.safe_dump(data))
+        a = Experiment.load(path).run().series["velocity damper"]
+        dq = np.stack([a[c] for c in sorted(a) if c.startswith("dq_")], axis=1)
+        jumps[limit] = np.abs(np.diff(dq, axis=0)).max() / data["dt"]
+    assert jumps[40.0] <= 40.0 * (1 + 1e-9)
+    assert jumps[None] > 400.0  # the damper asks for more than the arm can do

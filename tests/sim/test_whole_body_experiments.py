@@ -108,18 +108,19 @@ def test_whole_body_invariance_avoids_where_the_points_are_blind_fast():
 @pytest.mark.slow
 def test_whole_body_invariance_avoids_where_the_points_are_blind():
     """The same at the shipped 0.3 m/s for the whole 3 s, without and with the preparatory constraint:
-    from the fixed points the ball reaches the arm with the danger field alone (measured -0.067 m) and,
-    with the preparatory constraint, passes within a hair of it (0.004 m since the preparatory takeover;
-    -0.038 m with the thesis's one-step rule); with whole_body it never does, and the preparatory
-    constraint matters as the thesis says (the ball comes along cp5's singular direction, where the
-    danger rows lose their authority): measured 0.016 m with the danger field alone, 0.130 m with the
-    preparatory constraint."""
+    from the fixed points the ball reaches the arm with the danger field alone (measured -0.066 m) and,
+    with the preparatory constraint, keeps 0.041 m (0.004 m with x to the ball's centre,
+    ``object_size: false``; -0.038 m with the thesis's one-step rule); with whole_body it never
+    reaches the arm, and the preparatory constraint matters as the thesis says (the ball comes along
+    cp5's singular direction, where the danger rows lose their authority): measured 0.050 m with
+    the danger field alone, 0.195 m with the preparatory constraint (0.016 and 0.130 m to the
+    centre)."""
     alone = _run([_invariance()])
     prep = _run([_invariance("true")])
     assert alone["fixed"]["collision"] and alone["fixed"]["min_distance"] < -0.02
-    assert prep["fixed"]["min_distance"] < 0.02
-    assert not alone["whole"]["collision"] and alone["whole"]["min_distance"] > 0.005
-    assert not prep["whole"]["collision"] and prep["whole"]["min_distance"] > 0.1
+    assert prep["fixed"]["min_distance"] < 0.06
+    assert not alone["whole"]["collision"] and alone["whole"]["min_distance"] > 0.03
+    assert not prep["whole"]["collision"] and prep["whole"]["min_distance"] > 0.15
     assert prep["whole"]["min_distance"] > prep["fixed"]["min_distance"] + 0.1
 
 

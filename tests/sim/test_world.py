@@ -132,6 +132,23 @@ def test_acceleration_limits(make_world):
     np.testing.assert_allclose(w.dq, [1e-3, -1e-3, 0.5e-3], atol=1e-18)
 
 
+def test_velocity_commands_are_ramped_at_the_acceleration_limits(make_world):
+    """With acceleration_limits a velocity command is reached at that rate (|Δq̇| ≤ a_max dt per step),
+    then clipped to the velocity limits; without, the velocity jumps to the command in one step."""
+    w = make_world(acceleration_limits=[40.0, 40.0, 1.0])
+    target = np.array([1.0, -10.0, 0.5])
+    for k in range(1, 61):
+        w.step(target)
+        expect = np.clip(target, -np.array([40.0, 40.0, 1.0]) * k * w.dt, np.array([40.0, 40.0, 1.0]) * k * w.dt)
+        np.testing.assert_allclose(w.dq, np.clip(expect, -A.VMAX, A.VMAX), atol=1e-12)
+    np.testing.assert_allclose(w.dq, [1.0, -1.5, 0.06], atol=1e-12)  # j1 there at 25 ms, j2 at its limit
+    w.step([0.0, 0.0, 0.0])  # braking is ramped too
+    np.testing.assert_allclose(w.dq, [0.96, -1.46, 0.059], atol=1e-12)
+    free = make_world()
+    free.step(target)
+    np.testing.assert_array_equal(free.dq, [1.0, -1.5, 0.5])
+
+
 def test_dynamic_mode_tracks_velocity_with_motors(make_world):
     w = make_world(mode="dynamic")
     v = np.array([0.5, 0.8, -1.0])
