@@ -18,7 +18,7 @@ point motion of :mod:`invariance.measures.point_motion` is evaluated in C instea
 * every constraint's pair function (unchanged: :meth:`Constraint.pair_function`) on
   x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph, x taken from
   the object's surface when the pair has a clearance radius r (:mod:`~invariance.constraints.constraint_set`,
-  "Object size": x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖; r = 0 leaves x as it is, bit for bit).
+  "Object size": x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖ where r > 0; r = 0 leaves x as it is, bit for bit).
 
 The point motion, the manipulability slots, the eigen-rates and each constraint's pairs are CasADi
 ``map``s (:func:`invariance.codegen.mapped_kernel.map_points`: loops in the generated C), so the
@@ -225,7 +225,8 @@ class ConstraintKernel:
             x_c = pos[:, P_e] - XO[:, O_e]  # from the object's position
             r_e = z[[ro_a + p * K + o for p, o in zip(P_e, O_e)]].T  # (1, N) the pairs' clearance radii
             d_c = ca.sqrt(ca.sum1(x_c * x_c))
-            x = x_c * ca.repmat(ca.fmax(d_c - r_e, SURFACE_FLOOR) / d_c, 3, 1)  # from the object's surface
+            scale = ca.if_else(r_e > 0, ca.fmax(d_c - r_e, SURFACE_FLOOR) / d_c, 1.0)  # r = 0: x itself
+            x = x_c * ca.repmat(scale, 3, 1)  # from the object's surface
             zz = [x, pdot[:, P_e] - VO[:, O_e], Jv_all[:, P_e], a0_all[:, P_e] - AO[:, O_e],
                   ca.reshape(z[op:op + N * npar], npar, N)]  # the entry's parameters (N, npar) row-major
             if isinstance(c, PreparatoryConstraint):

@@ -18,8 +18,9 @@ tangentially, by r (I - x̂x̂ᵀ)ẋ/‖x‖; the rows neglect that slide, as w
 of the link's witness point, :mod:`invariance.control.whole_body_invariance`: the radial part, all of
 a distance term's rate, is exact). A sphere's r is its radius (:func:`object_radii`), grown by a
 tracker's position margin (:mod:`invariance.tracking`) when the object is sensed, so a field's k1 is
-then a gap in metres between surfaces whatever the object's size and the sensing. r = 0 gives x
-exactly (bit for bit).
+then a gap in metres between surfaces whatever the object's size and the sensing. Gaps below
+SURFACE_FLOOR (and through contact, or a tracker's margin over the point) count as SURFACE_FLOOR.
+r = 0 gives x exactly (bit for bit, at any distance).
 
 Per control step (:meth:`ConstraintEvaluator.evaluate`): one Pinocchio pass for the points
 (:mod:`invariance.measures.point_motion`), the major eigen-pair and its time derivative for points with a
@@ -61,7 +62,11 @@ log = logging.getLogger(__name__)
 
 
 FAR_AWAY = 1e6  # [m] where absent objects are put: their rows are inactive, their values finite
-SURFACE_FLOOR = 1e-4  # [m] the least ‖x‖ from a surface (at and through contact h stays finite, past its threshold)
+# [m] the least ‖x‖ from a surface: closer, and through contact, the rows are those at this gap, in the
+# same direction (radially out of the object), far past any threshold (h = k1/1 cm = 15 for k1 = 0.15 m).
+# Not smaller: the velocity term of (5.4.31) grows as 1/‖x‖³ (at 1e-4 m it reached 1e7 and the relaxed QP
+# failed, braking an arm at rest for 10 ms, approach sweep scenario 197)
+SURFACE_FLOOR = 1e-2
 
 
 def object_arrays(objects: Sequence[ObjectState] | None, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -461,8 +466,8 @@ class ConstraintEvaluator:
             P, O = e.points, e.objects
             x = st.positions[P] - xo[O]
             if ro is not None:  # from the surface (module docstring, "Object size"), as the kernel
-                d = np.linalg.norm(x, axis=1)
-                x = x * (np.maximum(d - ro[P, O], SURFACE_FLOOR) / d)[:, None]
+                d, r = np.linalg.norm(x, axis=1), ro[P, O]
+                x = x * np.where(r > 0, np.maximum(d - r, SURFACE_FLOOR) / d, 1.0)[:, None]
             V[:, 0:3] = x
             V[:, 3:6] = st.velocities[P] - vo[O]
             V[:, 6:6 + 3 * n] = st.Jv[P].transpose(0, 2, 1).reshape(N, 3 * n)
