@@ -294,6 +294,7 @@ class ConstraintEvaluator:
         self.partner = self._partners()
         self._kernel = None
         self._ro_set = False  # clearance radii written into the kernel's buffer (reset to 0 when dropped)
+        self._P, self._K = len(cset.points), max(cset.n_objects, 1)
         if kernel:
             from invariance.constraints.constraint_kernel import ConstraintKernel
 
@@ -428,16 +429,16 @@ class ConstraintEvaluator:
                                 motion=_LazyMotion(out, k.out_motion))
 
     def _clearance(self, clearance) -> np.ndarray | None:
-        """``clearance`` of :meth:`evaluate` as (P, K) radii (None: none)."""
+        """``clearance`` of :meth:`evaluate` checked: (K,) or (P, K) radii, finite and ≥ 0 (None: none).
+        Returned as given (written into (P, K) by broadcasting): a per-step call, ~1 µs."""
         if clearance is None:
             return None
-        P, K = len(self.cset.points), max(self.cset.n_objects, 1)
-        r = np.asarray(clearance, float)
-        if r.shape == (K,):
-            r = np.broadcast_to(r, (P, K))
-        elif r.shape != (P, K):
-            raise InputShapeError("clearance", f"({K},) or ({P}, {K})", r.shape, "ConstraintEvaluator.evaluate")
-        if not np.isfinite(r).all() or (r < 0.0).any():
+        r = clearance if type(clearance) is np.ndarray and clearance.dtype == np.float64 else \
+            np.asarray(clearance, float)
+        K = self._K
+        if r.shape != (K,) and r.shape != (self._P, K):
+            raise InputShapeError("clearance", f"({K},) or ({self._P}, {K})", r.shape, "ConstraintEvaluator.evaluate")
+        if not (r.min() >= 0.0 and r.max() < np.inf):  # NaN fails both
             raise ConfigurationError(f"clearance radii must be finite and >= 0, got {np.asarray(clearance).tolist()}")
         return r
 
@@ -466,7 +467,7 @@ class ConstraintEvaluator:
             P, O = e.points, e.objects
             x = st.positions[P] - xo[O]
             if ro is not None:  # from the surface (module docstring, "Object size"), as the kernel
-                d, r = np.linalg.norm(x, axis=1), ro[P, O]
+                d, r = np.linalg.norm(x, axis=1), np.broadcast_to(ro, (self._P, self._K))[P, O]
                 x = x * np.where(r > 0, np.maximum(d - r, SURFACE_FLOOR) / d, 1.0)[:, None]
             V[:, 0:3] = x
             V[:, 3:6] = st.velocities[P] - vo[O]
