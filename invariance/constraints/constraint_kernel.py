@@ -17,8 +17,8 @@ point motion of :mod:`invariance.measures.point_motion` is evaluated in C instea
   :func:`invariance.measures.manipulability.eigen_decomposition` (|λi - λj| <= EIG_GAP_RTOL·max(|λ1|, 1e-300));
 * every constraint's pair function (unchanged: :meth:`Constraint.pair_function`) on
   x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph, x taken from
-  the object's surface when the pair has a clearance radius r (:mod:`~invariance.constraints.constraint_set`,
-  "Object size": x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖ where r > 0; r = 0 leaves x as it is, bit for bit).
+  the object's surface when the pair has a clearance radius r (:mod:`~invariance.constraints.clearance`:
+  x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖ where r > 0; r = 0 leaves x as it is, bit for bit).
 
 The point motion, the manipulability slots, the eigen-rates and each constraint's pairs are CasADi
 ``map``s (:func:`invariance.codegen.mapped_kernel.map_points`: loops in the generated C), so the
@@ -42,7 +42,7 @@ import numpy as np
 from invariance.codegen.compiler import CompiledFunction, segments
 from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_kinematics
-from invariance.constraints.constraint_set import SURFACE_FLOOR
+from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import JointConstraint
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.measures.result import EIG_GAP_RTOL

@@ -7,20 +7,8 @@ function over its pairs (CasADi ``map``), stacks everything into one CasADi Func
 packed input and one packed output, and compiles it (:mod:`invariance.codegen.compiler`, cached on disk
 by a hash of the generated code, i.e. keyed by the constraint set and its sizes).
 
-**Object size.** x = p - x_obj runs to the object's *position* (the thesis's x, section 5.3.1: a point
-object). Given a clearance radius r per (point, object) (``evaluate(clearance=)``), x runs from the
-object's *surface* instead,
-
-    x_s = x · max(‖x‖ - r, SURFACE_FLOOR) / ‖x‖,       ‖x_s‖ = ‖x‖ - r  (the gap to a sphere of radius r),
-
-and ẋ, ẍ stay those of the object's material motion (the nearest surface point c + r x/‖x‖ also slides
-tangentially, by r (I - x̂x̂ᵀ)ẋ/‖x‖; the rows neglect that slide, as whole-body mode neglects the slide
-of the link's witness point, :mod:`invariance.control.whole_body_invariance`: the radial part, all of
-a distance term's rate, is exact). A sphere's r is its radius (:func:`object_radii`), grown by a
-tracker's position margin (:mod:`invariance.tracking`) when the object is sensed, so a field's k1 is
-then a gap in metres between surfaces whatever the object's size and the sensing. Gaps below
-SURFACE_FLOOR (and through contact, or a tracker's margin over the point) count as SURFACE_FLOOR.
-r = 0 gives x exactly (bit for bit, at any distance).
+**Object size**: ``evaluate(clearance=)`` takes x from the objects' surfaces
+(:mod:`invariance.constraints.clearance`).
 
 Per control step (:meth:`ConstraintEvaluator.evaluate`): one Pinocchio pass for the points
 (:mod:`invariance.measures.point_motion`), the major eigen-pair and its time derivative for points with a
@@ -40,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from invariance.codegen.compiler import CompiledFunction
+from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import CartesianConstraint, Constraint, ConstraintKind, JointConstraint
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.errors import (
@@ -51,7 +40,6 @@ from invariance.errors import (
     InputShapeError,
     UnknownParameterError,
 )
-from invariance.measures.body_geometry import shape_key
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.eigen_rates import inverse_mass_rate, major_axis_rates
 from invariance.measures.linalg import eigh_into
@@ -62,11 +50,6 @@ log = logging.getLogger(__name__)
 
 
 FAR_AWAY = 1e6  # [m] where absent objects are put: their rows are inactive, their values finite
-# [m] the least ‖x‖ from a surface: closer, and through contact, the rows are those at this gap, in the
-# same direction (radially out of the object), far past any threshold (h = k1/1 cm = 15 for k1 = 0.15 m).
-# Not smaller: the velocity term of (5.4.31) grows as 1/‖x‖³ (at 1e-4 m it reached 1e7 and the relaxed QP
-# failed, braking an arm at rest for 10 ms, approach sweep scenario 197)
-SURFACE_FLOOR = 1e-2
 
 
 def object_arrays(objects: Sequence[ObjectState] | None, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -78,19 +61,6 @@ def object_arrays(objects: Sequence[ObjectState] | None, K: int) -> tuple[np.nda
         raise InputShapeError("objects", f"at least {K} object states (the constraint set has {K} objects)",
                               f"{len(objects)}", "ConstraintEvaluator.evaluate")
     return stack(objects[:K])
-
-
-def object_radii(objects: Sequence[ObjectState] | None, K: int) -> np.ndarray:
-    """(K,) the clearance radius of each of the first K objects (module docstring, "Object size"): a
-    sphere's radius (``shape`` a sphere, or no shape: ``radius``), 0 for a capsule or box (x then runs to
-    the position; whole-body mode gives those their exact gap,
-    :class:`~invariance.control.whole_body_invariance.WitnessPlacement`) and for absent objects."""
-    r = np.zeros(K)
-    for i, o in enumerate((objects or [])[:K]):
-        key = shape_key(o)
-        if key[0] == "sphere":
-            r[i] = key[1]
-    return r
 
 
 @dataclass
@@ -384,8 +354,9 @@ class ConstraintEvaluator:
         q, q̇ must have shape (n,) (:class:`~invariance.errors.InputShapeError` otherwise, never
         broadcast). ``objects``: the states of the set's objects (at least ``n_objects``; extra ones are
         ignored); None or empty puts them far away (their rows inactive). ``clearance``: None (x to the
-        objects' positions) or the clearance radii r [m], (K,) per object (e.g. :func:`object_radii`) or
-        (P, K) per (point, object): x from the objects' surfaces (module docstring, "Object size")."""
+        objects' positions) or the clearance radii r [m], (K,) per object (e.g.
+        :func:`~invariance.constraints.clearance.object_radii`) or (P, K) per (point, object): x from the
+        objects' surfaces (:mod:`invariance.constraints.clearance`)."""
         if input != "acceleration" and input != "torque":
             raise ConfigurationError(f"input must be 'acceleration' or 'torque', got {input!r}")
         n = self.n
@@ -466,7 +437,7 @@ class ConstraintEvaluator:
                 continue
             P, O = e.points, e.objects
             x = st.positions[P] - xo[O]
-            if ro is not None:  # from the surface (module docstring, "Object size"), as the kernel
+            if ro is not None:  # from the surface (:mod:`invariance.constraints.clearance`), as the kernel
                 d, r = np.linalg.norm(x, axis=1), np.broadcast_to(ro, (self._P, self._K))[P, O]
                 x = x * np.where(r > 0, np.maximum(d - r, SURFACE_FLOOR) / d, 1.0)[:, None]
             V[:, 0:3] = x

@@ -141,7 +141,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 from numpy import count_nonzero
 
-from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues, object_radii
+from invariance.constraints.clearance import object_radii
+from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
 from invariance.constraints.design import ConstraintKind
 from invariance.control.joint_box import JointLimitBox, JointLimits
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
@@ -212,7 +213,7 @@ class InvarianceSettings:
     # the joint limits (the controller's ``limits=``) narrow the box of U = q̈ every step to the inputs
     # after which they can still be kept (invariance.control.joint_box); False: the fixed box only
     joint_limits: bool = True
-    # x from the objects' surfaces (invariance.constraints.constraint_set, "Object size"): a sphere's
+    # x from the objects' surfaces (invariance.constraints.clearance): a sphere's
     # radius (a sensed object's grown by the tracker's margin), each link's exact gap in whole-body
     # mode; False: x to the objects' positions (the thesis's point objects)
     object_size: bool = True

@@ -41,7 +41,7 @@ changes, p_lk jumps: y is continuous (a minimum of continuous functions), its ra
 side.
 
 **Object size.** With the controller's ``object_size`` (the default) x runs from the object's
-surface (:mod:`invariance.constraints.constraint_set`, "Object size"): the pair (l, k) gets the
+surface (:mod:`invariance.constraints.clearance`): the pair (l, k) gets the
 clearance radius r_lk = ‖p_lk - x_obj,k‖ - d_lk (:attr:`WitnessPlacement.clearance`, d_lk coal's
 gap), so ‖x‖ = d_lk, the gap between the link and the object's surface, for every shape: a sphere's
 radius (grown by a tracker's margin when sensed), the extent of a capsule or box toward p_lk. The
@@ -108,7 +108,7 @@ class WitnessPlacement:
             raise ConfigurationError(f"whole-body invariance: the points' parent joints {parents.tolist()} are not "
                                      f"the body's links {body.links.tolist()} (body_points)")
         self.local = np.array(evaluator.motion.cps.local_positions)  # (P, 3), the last placement
-        self.clearance = np.zeros((P, self.K))  # (P, K) the pairs' clearance radii (module docstring, "Object size")
+        self.clearance = np.zeros((P, self.K))  # (P, K) the pairs' clearance radii (invariance.constraints.clearance)
         self.witnesses: Witnesses | None = None  # of the last step with objects
 
     def place(self, q: np.ndarray, objects: Sequence[ObjectState] | None) -> None:

@@ -1,4 +1,4 @@
-"""Object size in the constraint rows (invariance.constraints.constraint_set, "Object size"): x from the
+"""Object size in the constraint rows (invariance.constraints.clearance): x from the
 objects' surfaces, x_s = x·max(‖x‖ - r, floor)/‖x‖. The compiled kernel against the numpy path, r = 0
 bit for bit the rows without it, ‖x_s‖ = the gap (a sphere's, and coal's for every shape in whole-body
 mode), the output linearization against finite differences, and the errors."""
@@ -8,7 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from invariance.constraints.constraint_set import SURFACE_FLOOR, ConstraintSet, object_radii
+from invariance.constraints.clearance import SURFACE_FLOOR, object_radii
+from invariance.constraints.constraint_set import ConstraintSet
 from invariance.constraints.danger_fields import inverse_position, kinetostatic_danger_field
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.control.whole_body_invariance import WitnessPlacement, body_pairs, body_points
