@@ -12,7 +12,9 @@ A sweep draws scenarios from a distribution; scenario k is a pure function of (f
 - ``axes``: what is drawn: ``robots`` (a list, or weights), ``start`` (uniform within the joint
   limits, a share ``near_singular``), ``objects`` (count, radius range, start margin), ``approach``
   (kinds with weights, start distance, speed, miss distance), ``sensing`` and ``actuation``
-  (absent: ideal sensing, kinematic actuation) and ``controllers`` (a subset of the base's labels);
+  (absent: ideal sensing, kinematic actuation; ``actuation.acceleration_limit``: the joints'
+  acceleration capability for every controller, see :mod:`sim.world`) and ``controllers`` (a subset
+  of the base's labels);
 - ``report``: the speed bands of the slices and the initial distance below which a scenario is
   excluded (counted apart).
 

@@ -213,10 +213,11 @@ class InvarianceSettings:
     # the joint limits (the controller's ``limits=``) narrow the box of U = q̈ every step to the inputs
     # after which they can still be kept (invariance.control.joint_box); False: the fixed box only
     joint_limits: bool = True
-    # x from the objects' surfaces (invariance.constraints.clearance): a sphere's
-    # radius (a sensed object's grown by the tracker's margin), each link's exact gap in whole-body
-    # mode; False: x to the objects' positions (the thesis's point objects)
-    object_size: bool = True
+    # True: x from the objects' surfaces (invariance.constraints.clearance): a sphere's radius (a
+    # sensed object's grown by the tracker's margin), each link's exact gap in whole-body mode.
+    # False (the default): x to the objects' positions, the thesis's point objects. Measured on the
+    # approach sweeps (README, issue 13's fifth round): no fewer collisions, more lost on the fresh seeds
+    object_size: bool = False
 
 
 @dataclass

@@ -40,13 +40,13 @@ finite differences. Where the witness set is not a point (parallel faces) or the
 changes, p_lk jumps: y is continuous (a minimum of continuous functions), its rate is that of one
 side.
 
-**Object size.** With the controller's ``object_size`` (the default) x runs from the object's
+**Object size.** With the controller's ``object_size: true`` x runs from the object's
 surface (:mod:`invariance.constraints.clearance`): the pair (l, k) gets the
 clearance radius r_lk = ‖p_lk - x_obj,k‖ - d_lk (:attr:`WitnessPlacement.clearance`, d_lk coal's
 gap), so ‖x‖ = d_lk, the gap between the link and the object's surface, for every shape: a sphere's
 radius (grown by a tracker's margin when sensed), the extent of a capsule or box toward p_lk. The
 danger field's k1 is then a gap in metres between surfaces (k1/‖x‖ ≤ 1 keeps d_lk ≥ k1). Without
-``object_size`` x runs from the object's position to p_lk, as the thesis's x for a point object.
+(the default) x runs from the object's position to p_lk, as the thesis's x for a point object.
 
 **λ_tar** of the preparatory constraint: one value per link (per point (l, k), the link's value),
 e.g. factor · sup λ1 over the link's geometry (:func:`~invariance.measures.whole_body.body_lambda_supremum`,

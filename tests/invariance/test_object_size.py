@@ -189,3 +189,34 @@ def test_bad_clearance_is_refused(indy):
         ev.evaluate(q, q, ob, clearance=[0.1, -0.1])
     with pytest.raises(ConfigurationError, match="clearance radii"):
         ev.evaluate(q, q, ob, clearance=[0.1, np.nan])
+
+
+def test_the_controller_setting_object_size(indy):
+    """InvarianceSettings.object_size: False (the default) gives the rows of x to the ball's centre; True
+    those from its surface, with fixed points (the sphere's radius) and on the whole body (coal's gap)."""
+    from invariance.control.invariance_config import controller_from_config
+
+    robot, model, _ = indy
+    q0 = np.radians([0, -45, 0, 0, 0, 0])
+    ball = [ObjectState(np.array([0.4, 0.0, 0.8]), radius=0.05)]
+    body = WholeBody.from_robot(robot, model, max_objects=1)
+    for b in (None, body):
+        ys = {}
+        for size in (None, False, True):
+            ctl_cfg = {"accel_lower": -40.0, "accel_upper": 40.0} | ({} if size is None else {"object_size": size})
+            cfg = {"n_objects": 1, "points": [{"frame": "tool"}],
+                   "constraints": [{"type": "danger_field", "k1": 0.15, "k2": 0.05}],
+                   "controller": ctl_cfg, "nominal": {"q_ref": q0, "kp": 4.0, "kd": 4.0}}
+            ctl = controller_from_config(model, cfg, body=b)
+            ys[size] = ctl.step(q0, np.zeros(6), ball)[1].y
+            ev = ctl.ev
+        np.testing.assert_array_equal(ys[None], ys[False])
+        expect = ev.evaluate(q0, np.zeros(6), ball, clearance=(_body_clearance(body, ev, q0, ball) if b else [0.05])).y
+        np.testing.assert_array_equal(ys[True], expect)
+        assert (ys[True] > ys[False]).all()  # nearer the surface than the centre: more danger
+
+
+def _body_clearance(body, ev, q, objects):
+    pl = WitnessPlacement(body, ev, 1)
+    pl.place(q, objects)
+    return pl.clearance

@@ -7,8 +7,8 @@ Scenario 132 (modman6, 0.86 m/s toward cp3 along its singular direction, sensed 
 preparatory row considered only once its repulsive row is in I, ``prep_horizon: 0``) the recovery
 starts 0.22 s before contact and the ball hits the elbow (min distance -7.6 mm); with the
 preparatory takeover (``prep_horizon: auto``, 0.28 s at 40 rad/s²) it starts at first sight and the
-arm keeps 48 mm. Both with x to the ball's centre (``object_size: false``); with x from its surface
-(the default, the ball's radius and the tracker's margin in the rows) the danger rows act earlier:
+arm keeps 48 mm. Both with x to the ball's centre (``object_size: false``, the default); with x from
+its surface (``object_size: true``: the ball's radius and the tracker's margin in the rows) the danger rows act earlier:
 the thesis's rule keeps 24 mm, the takeover 39 mm.
 """
 from __future__ import annotations

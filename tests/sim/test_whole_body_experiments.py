@@ -86,13 +86,14 @@ def test_a_forearm_run_whole_body():
 
 INV = ("{label: %s, type: invariance, whole_body: %s, invariance: {constraints: [{type: danger_field, k1: 0.15, "
        "k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0, preparatory: {k: 0.0, lam_tar: %s, threshold: 0.3}}], "
-       "controller: {solver: osqp, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0, use_preparatory: %s}, "
+       "controller: {solver: osqp, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0, use_preparatory: %s, "
+       "object_size: true}, "
        "nominal: {q_ref: q0, kp: 4.0, kd: 4.0}}}")
 
 
 def _invariance(prep: str = "false", lam: str = "1.0") -> str:
     """The invariance controller of the shipped indy7_invariance_* experiments on the control points
-    and on the whole body, side by side."""
+    and on the whole body, side by side, with x from the ball's surface (``object_size: true``)."""
     return f"controllers=[{INV % ('fixed', 'false', lam, prep)}, {INV % ('whole', 'true', lam, prep)}]"
 
 
