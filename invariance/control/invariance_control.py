@@ -357,7 +357,7 @@ class InvarianceController:
         if not self.s.object_size or not objects or self._n_objects is None:
             return None
         if self._placement is not None:
-            return self._placement.clearance
+            return self._placement.clearance()
         return object_radii(objects, max(self._n_objects, 1))
 
     def _clip(self, u):

@@ -42,7 +42,7 @@ side.
 
 **Object size.** With the controller's ``object_size: true`` x runs from the object's
 surface (:mod:`invariance.constraints.clearance`): the pair (l, k) gets the
-clearance radius r_lk = ‖p_lk - x_obj,k‖ - d_lk (:attr:`WitnessPlacement.clearance`, d_lk coal's
+clearance radius r_lk = ‖p_lk - x_obj,k‖ - d_lk (:meth:`WitnessPlacement.clearance`, d_lk coal's
 gap), so ‖x‖ = d_lk, the gap between the link and the object's surface, for every shape: a sphere's
 radius (grown by a tracker's margin when sensed), the extent of a capsule or box toward p_lk. The
 danger field's k1 is then a gap in metres between surfaces (k1/‖x‖ ≤ 1 keeps d_lk ≥ k1). Without
@@ -108,8 +108,9 @@ class WitnessPlacement:
             raise ConfigurationError(f"whole-body invariance: the points' parent joints {parents.tolist()} are not "
                                      f"the body's links {body.links.tolist()} (body_points)")
         self.local = np.array(evaluator.motion.cps.local_positions)  # (P, 3), the last placement
-        self.clearance = np.zeros((P, self.K))  # (P, K) the pairs' clearance radii (invariance.constraints.clearance)
+        self._clearance = np.zeros((P, self.K))  # (P, K), filled by clearance() from the last witnesses
         self.witnesses: Witnesses | None = None  # of the last step with objects
+        self._objects: list[ObjectState] = []  # and its objects
 
     def place(self, q: np.ndarray, objects: Sequence[ObjectState] | None) -> None:
         """Witness points of the present objects (at most K) -> the points' local positions."""
@@ -124,8 +125,19 @@ class WitnessPlacement:
         links = np.repeat(np.arange(L), Kp)
         local[:, :Kp] = self.body.local(links, w.robot_points.reshape(L * Kp, 3)).reshape(L, Kp, 3)
         self.ev.set_local_positions(self.local)
-        # r_lk = ‖p_lk - x_obj,k‖ - d_lk: x from the object's surface then has the length of coal's gap d_lk
+        self._objects = objs
+
+    def clearance(self) -> np.ndarray:
+        """(P, K) the pairs' clearance radii of the last placement (:mod:`invariance.constraints.clearance`):
+        r_lk = ‖p_lk - x_obj,k‖ - d_lk, so that x from the object's surface has the length of coal's gap
+        d_lk (computed only when asked: controllers with ``object_size: false`` never do)."""
+        w = self.witnesses
+        if w is None:
+            return self._clearance
+        objs = self._objects
+        L, Kp = len(self.body.links), len(objs)
         centres = np.array([o.position for o in objs])  # (Kp, 3)
         r = np.linalg.norm(w.robot_points - centres[None], axis=2) - w.distance  # (L, Kp)
-        own = self.clearance.reshape(L, self.K, self.K)  # point l·K + k, object k: the diagonal
+        own = self._clearance.reshape(L, self.K, self.K)  # point l·K + k, object k: the diagonal
         own[:, np.arange(Kp), np.arange(Kp)] = np.maximum(r, 0.0)
+        return self._clearance

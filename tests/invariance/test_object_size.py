@@ -18,16 +18,7 @@ from invariance.measures.control_points import ControlPoint
 from invariance.measures.whole_body import WholeBody
 from invariance.objects import ObjectState
 from modules import assemble
-
-
-class _Box:
-    def __init__(self, half_extents):
-        self.half_extents = half_extents
-
-
-class _Capsule:
-    def __init__(self, radius, length):
-        self.radius, self.length = radius, length
+from sim.objects import Box, Capsule
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +54,8 @@ def _balls(model, q, rng, radii=(0.05, 0.08)):
 
 
 def test_object_radii_are_the_spheres_radii():
-    objs = [ObjectState(np.zeros(3), radius=0.05), ObjectState(np.ones(3), radius=0.2, shape=_Box((0.1, 0.1, 0.1))),
-            ObjectState(np.ones(3), radius=0.03, shape=_Capsule(0.03, 0.3))]
+    objs = [ObjectState(np.zeros(3), radius=0.05), ObjectState(np.ones(3), radius=0.2, shape=Box((0.1, 0.1, 0.1))),
+            ObjectState(np.ones(3), radius=0.03, shape=Capsule(0.03, 0.3))]
     np.testing.assert_array_equal(object_radii(objs, 4), [0.05, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(object_radii(None, 2), [0.0, 0.0])
 
@@ -169,9 +160,9 @@ def test_whole_body_pairs_see_coals_gap_for_every_shape(indy):
     data = model.createData()
     pin.forwardKinematics(model, data, q)
     c = data.oMi[6].translation + [0.0, 0.0, 0.35]
-    ob = [ObjectState(c, radius=0.06), ObjectState(c + [0.3, 0.0, 0.0], radius=0.1, shape=_Box((0.1, 0.05, 0.08)))]
+    ob = [ObjectState(c, radius=0.06), ObjectState(c + [0.3, 0.0, 0.0], radius=0.1, shape=Box((0.1, 0.05, 0.08)))]
     pl.place(q, ob)
-    v = ev.evaluate(q, np.zeros(6), ob, clearance=pl.clearance)
+    v = ev.evaluate(q, np.zeros(6), ob, clearance=pl.clearance())
     w = pl.witnesses
     for i, r in enumerate(v.rows):
         l, kk = divmod(r.point, 2)
@@ -219,4 +210,4 @@ def test_the_controller_setting_object_size(indy):
 def _body_clearance(body, ev, q, objects):
     pl = WitnessPlacement(body, ev, 1)
     pl.place(q, objects)
-    return pl.clearance
+    return pl.clearance()
