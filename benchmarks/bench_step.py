@@ -16,6 +16,7 @@ change of the machine hits all columns alike and the ratios are measured in one 
   its preparatory constraint (5.3.23) on every point (the points of bench_invariance_control.py: on
   the tool, 1 cm apart, one object 6 cm away approaching, so the repulsive rows are active and the
   corrective QP (5.2.15) runs every step, OSQP);
+* ``inv-daqp``: the same problem, the corrective QP by DAQP (dual active set) instead of OSQP;
 * ``inv-analytic`` / ``inv-osqp-df``: the same with the danger field only (no preparatory row) and
   the same state, analytic (5.2.16) / OSQP. With the preparatory rows the analytic solution never
   applies here: (5.2.16) holds every enforced row at equality, and the considered preparatory row
@@ -162,7 +163,8 @@ def cases(P):
     ob = object_near_tool(robot)
     obj_h = ob  # the hierarchical controller sees the same object
     out: dict = {}
-    for name, solver, prep in (("inv-osqp", "osqp", True), ("inv-analytic", "analytic", False),
+    for name, solver, prep in (("inv-osqp", "osqp", True), ("inv-daqp", "daqp", True),
+                               ("inv-analytic", "analytic", False),
                                ("inv-osqp-df", "osqp", False)):
         c = invariance_controller(model, tp, solver, prep)
         out[name] = ((lambda c=c: c.step(Q, DQ, ob)), solver)

@@ -298,7 +298,7 @@ class ConstraintEntry(_Open):
 class InvarianceSettingsSpec(_Open):
     """:class:`invariance.control.invariance_control.InvarianceSettings` as written in a file."""
 
-    solver: str = "osqp"
+    solver: str = "daqp"
     socp_solver: str = "analytic"
     accel_lower: Optional[Union[Threshold, list[Threshold]]] = None
     accel_upper: Optional[Union[Threshold, list[Threshold]]] = None

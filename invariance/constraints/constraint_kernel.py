@@ -1,4 +1,4 @@
-"""Everything smooth of :meth:`ConstraintEvaluator.evaluate` from (q, q̇) in two compiled calls.
+"""Everything smooth of :meth:`ConstraintEvaluator.evaluate` from (q, q̇) in one compiled call.
 
 The approach of :mod:`invariance.measures.manipulability_kernel`: the robot's forward kinematics are CasADi SX
 (:func:`invariance.measures.manipulability_kernel.symbolic_kinematics`, checked against Pinocchio when built), so the
@@ -12,8 +12,10 @@ point motion of :mod:`invariance.measures.point_motion` is evaluated in C instea
 * per (point, weight) slot of a preparatory constraint, A = J_v W J_vᵀ and
   Ȧ = J̇_v W J_vᵀ + J_v W J̇_vᵀ + J_v Ẇ J_vᵀ, W = I or M⁻¹ (symmetrized from Pinocchio's upper
   triangle), Ẇ = -M⁻¹(C + Cᵀ)M⁻¹ (:mod:`invariance.measures.eigen_rates`);
-* the major eigen-pair rates (A.3.22)-(A.3.24) along Ȧ from numpy's ``eigh`` of A (so u1 has the
-  solver's sign, as the ridge rule sign(0) := +1 needs) with the degeneracy rule of
+* the eigen-pairs of each slot's A by cyclic Jacobi in the same graph
+  (:mod:`invariance.codegen.symmetric_eigen`: numpy's layout and accuracy; u1 has the rotations' sign,
+  which the ridge rule sign(0) := +1 uses as it used LAPACK's) and the major eigen-pair rates
+  (A.3.22)-(A.3.24) along Ȧ with the degeneracy rule of
   :func:`invariance.measures.manipulability.eigen_decomposition` (|λi - λj| <= EIG_GAP_RTOL·max(|λ1|, 1e-300));
 * every constraint's pair function (unchanged: :meth:`Constraint.pair_function`) on
   x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph, x taken from
@@ -24,14 +26,15 @@ The point motion, the manipulability slots, the eigen-rates and each constraint'
 ``map``s (:func:`invariance.codegen.mapped_kernel.map_points`: loops in the generated C), so the
 code's size and its compile time do not grow with the number of points and pairs.
 
-Per step: [q, q̇ (, M⁻¹, C)] are written into one input buffer; the *manipulability call* (only
-if there are preparatory constraints) reads its prefix and p_loc and returns the A of every slot; numpy's
-eigh of those; eigenvalues and eigenvectors are written into the same buffer; the *constraint
-call* returns the rows (y_i, A_i, b_i), the λ1-repeated flags of the rows and the point motion.
+Per step: [q, q̇ (, M⁻¹, C)] are written into one input buffer; one call returns the rows
+(y_i, A_i, b_i), the λ1-repeated flags of the rows and the point motion. (Until the eigen-pairs were
+compiled, a first call returned the slots' A, numpy's eigh decomposed them and a second call read the
+eigen-pairs from the buffer: 3 µs per slot in LAPACK and two calls, against well under 1 µs per slot
+now.)
 The object states, the points' local positions p_loc and the parameters live in the buffer too
 (parameters and p_loc written only when they change: p_loc once for fixed control points, every
 step for the moving points of whole-body mode, :mod:`invariance.control.whole_body_invariance`;
-the same compiled code serves both). Both calls are :class:`~invariance.codegen.compiler.CompiledFunction`
+the same compiled code serves both). The call is a :class:`~invariance.codegen.compiler.CompiledFunction`
 (gcc, disk cache).
 """
 from __future__ import annotations
@@ -42,6 +45,7 @@ import numpy as np
 from invariance.codegen.compiler import CompiledFunction, segments
 from invariance.codegen.mapped_kernel import map_points
 from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_kinematics
+from invariance.codegen.symmetric_eigen import eigen3_function
 from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import JointConstraint
 from invariance.constraints.preparatory import PreparatoryConstraint
@@ -99,7 +103,7 @@ def _manip_function(n: int, dynamic: bool) -> ca.Function:
 
 
 def _major_axis_function(rtol: float = EIG_GAP_RTOL) -> ca.Function:
-    """(eigh eigenvalues ascending (3), eigenvectors (3 x 3 row-major, columns), Ȧ (3 x 3))
+    """(eigenvalues ascending (3), eigenvectors (3 x 3 row-major, columns), Ȧ (3 x 3))
     -> λ1, u1, λ̇1, u̇1, repeated (λ1 = λ2), as major_axis_rates / eigen_decomposition."""
     lam_in, U_in, Ad = ca.SX.sym("lam", 3), ca.SX.sym("U", 9), ca.SX.sym("Adot", 3, 3)
     Ua = ca.reshape(U_in, 3, 3).T  # row-major input: columns are the eigenvectors
@@ -122,14 +126,13 @@ def _major_axis_function(rtol: float = EIG_GAP_RTOL) -> ca.Function:
 
 
 class ConstraintKernel:
-    """The two compiled calls of :class:`~invariance.constraints.constraint_set.ConstraintEvaluator` (module doc).
+    """The compiled call of :class:`~invariance.constraints.constraint_set.ConstraintEvaluator` (module doc).
 
     Buffer layout (one float64 vector): q, q̇, [M⁻¹, C (n² each, row-major) if a dynamic-weight
-    preparatory constraint exists], eigenvalues (S, 3), eigenvectors (S, 3, 3) of the S
-    manipulability slots, object positions, velocities, accelerations (K, 3 each), the points'
+    preparatory constraint exists], object positions, velocities, accelerations (K, 3 each), the points'
     local positions p_loc (P, 3) in their parent joint frames (:attr:`local`), the clearance radii r
     (P, K) per (point, object) (:attr:`ro`), parameters of every
-    entry (N_e, n_params) in entry order. Output of the constraint call: rows (m, n + 2),
+    entry (N_e, n_params) in entry order. Output: rows (m, n + 2),
     λ1-repeated flag per row (m), then per point p (P, 3), ṗ (P, 3), J_v (P, 3, n), J̇_v (P, 3, n),
     J̇_v q̇ (P, 3), R (P, 3, 3) (C order)."""
 
@@ -159,8 +162,7 @@ class ConstraintKernel:
         if dynamic:
             sizes += [("Minv", n * n), ("C", n * n)]
         self.n_prefix = sum(s for _, s in sizes)
-        sizes += [("lam", 3 * S), ("U", 9 * S), ("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K), ("local", 3 * P),
-                  ("ro", P * K)]
+        sizes += [("xo", 3 * K), ("vo", 3 * K), ("ao", 3 * K), ("local", 3 * P), ("ro", P * K)]
         npars = []
         for k, (e, _, _, N) in enumerate(layout):  # the parameters of every entry, (N_e, n_params) each
             c = e.constraint
@@ -198,13 +200,9 @@ class ConstraintKernel:
                                    [Jv_all[:, pts], Jdv_all[:, pts]] + (extra if wt == "dynamic" else []))
             for k, i in enumerate(group):
                 A_cols[i], Ad_cols[i] = A_w[:, k], Ad_w[:, k]
-        # manipulability call: reads the prefix (q, q̇, M⁻¹, C) and p_loc of the shared buffer
-        fA = ca.Function("manip_slots", [z], [ca.vec(ca.horzcat(*A_cols))]) if S else None  # A symmetric
-        la, lb = seg["lam"]
-        ua, ub = seg["U"]
-        if S:  # eigen rates of every slot: λ1, u1, λ̇1, u̇1, repeated, each (·, S)
-            rates = map_points(_major_axis_function(), S, [ca.reshape(z[la:lb], 3, S), ca.reshape(z[ua:ub], 9, S),
-                                                           ca.horzcat(*Ad_cols)])
+        if S:  # the slots' eigen-pairs (Jacobi, in this call) and their rates: λ1, u1, λ̇1, u̇1, repeated, each (·, S)
+            lam_s, U_s = map_points(eigen3_function(), S, [ca.horzcat(*A_cols)])
+            rates = map_points(_major_axis_function(), S, [lam_s, U_s, ca.horzcat(*Ad_cols)])
         slot_index = {sl: i for i, sl in enumerate(slots)}
         xo_a, vo_a, ao_a = seg["xo"][0], seg["vo"][0], seg["ao"][0]
         XO = ca.reshape(z[xo_a:xo_a + 3 * K], 3, K)
@@ -240,19 +238,13 @@ class ConstraintKernel:
         motion = [ca.vec(pm[j]) for j in (0, 1, 6, 7, 4, 8)]  # p, ṗ, J_v, J̇_v, J̇_v q̇, R in C order
         F = ca.Function("constraint_kernel", [z], [ca.densify(ca.vertcat(*rows_out, *rep_out, *motion))])
         self.function = F
-        # one shared object for both calls; the manipulability call reads the same input buffer
-        if S:
-            self.compiled, self.manip_compiled = CompiledFunction.group([F, fA], compile=compile)
-        else:
-            self.compiled, self.manip_compiled = CompiledFunction(F, compile=compile), None
+        self.compiled = CompiledFunction(F, compile=compile)
         self.buffer = self.compiled.input_buffer
         views = self.compiled.input_views(sizes)
         self.q, self.dq = views["q"], views["dq"]
         if dynamic:
             self.Minv = views["Minv"].reshape(n, n)
             self.C = views["C"].reshape(n, n)
-        self.lam = views["lam"].reshape(S, 3)
-        self.U = views["U"].reshape(S, 3, 3)
         self.xo = views["xo"].reshape(K, 3)
         self.vo = views["vo"].reshape(K, 3)
         self.ao = views["ao"].reshape(K, 3)
@@ -269,7 +261,3 @@ class ConstraintKernel:
             size = int(np.prod(shape))
             self.out_motion.append((o, o + size, shape))
             o += size
-
-    def manipulability(self) -> np.ndarray:
-        """A (S, 3, 3) of the slots at the q (, M⁻¹) in the buffer (a view of the output buffer)."""
-        return self.manip_compiled.call_buffer().reshape(self.S, 3, 3)

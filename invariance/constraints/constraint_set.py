@@ -42,7 +42,6 @@ from invariance.errors import (
 )
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.eigen_rates import inverse_mass_rate, major_axis_rates
-from invariance.measures.linalg import eigh_into
 from invariance.measures.point_motion import PointMotion, PointMotionState
 from invariance.objects import ObjectState, stack
 
@@ -235,9 +234,9 @@ class _LazyMotion:
 class ConstraintEvaluator:
     """Compiled evaluation of a :class:`ConstraintSet` (see module docstring).
 
-    By default the point motion, the manipulability matrices and the eigen-rates are compiled
-    too (:class:`~invariance.constraints.constraint_kernel.ConstraintKernel`: one call for the A of the
-    preparatory points, numpy's eigh, one call for all rows); ``path`` says which evaluation is
+    By default the point motion, the manipulability matrices, their eigen-pairs and eigen-rates are
+    compiled too (:class:`~invariance.constraints.constraint_kernel.ConstraintKernel`: one call for all
+    rows); ``path`` says which evaluation is
     used: ``"kernel"`` or, if the symbolic kinematics cannot be built for the model, ``"pairs"``
     (Pinocchio + numpy point motion packed into the mapped pair functions).
     """
@@ -360,7 +359,8 @@ class ConstraintEvaluator:
         if input != "acceleration" and input != "torque":
             raise ConfigurationError(f"input must be 'acceleration' or 'torque', got {input!r}")
         n = self.n
-        sq, sdq = np.shape(q), np.shape(dq)
+        sq = q.shape if type(q) is np.ndarray else np.shape(q)
+        sdq = dq.shape if type(dq) is np.ndarray else np.shape(dq)
         if sq != (n,) or sdq != (n,):  # never broadcast (a scalar or (n, 1) would be, silently)
             bad = "q" if sq != (n,) else "dq"
             raise InputShapeError(bad, (n,), sq if bad == "q" else sdq, "ConstraintEvaluator.evaluate")
@@ -385,8 +385,6 @@ class ConstraintEvaluator:
                 xo[i], vo[i], ao[i] = o.position, o.velocity, o.acceleration
         else:
             k.xo[...], k.vo[...], k.ao[...] = object_arrays(objects, k.K)
-        if k.S:
-            eigh_into(k.manipulability(), k.lam, k.U)
         out = k.compiled.call_buffer().copy()
         mn = self._mn
         R = out[:mn].reshape(m, n + 2)

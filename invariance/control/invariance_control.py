@@ -114,9 +114,9 @@ Input contract (:mod:`invariance.control.protocol`): q, dq of any shape but (n,)
   non-finite solution) fall back along one chain, each failure appended to ``flags`` as
   ``<solver>_<status>[:<detail>]``; ``solver`` and ``status`` are the ones whose input is used:
 
-      QP (5.2.15):   the configured solver (analytic | osqp | clarabel | qpsolvers:<name>)
-                     -> the other QP solver (osqp <-> clarabel; analytic and qpsolvers: osqp,
-                        then clarabel)
+      QP (5.2.15):   the configured solver (analytic | osqp | daqp | clarabel | qpsolvers:<name>)
+                     -> the other QP solvers (osqp <-> clarabel; analytic, daqp and qpsolvers:
+                        osqp, then clarabel)
                      -> the analytic solution (5.2.16), if it applies, respects lb ≤ U ≤ ub and
                         is the QP's (every multiplier ≥ 0; else flag analytic_negative_multiplier)
                      -> the relaxed least-violation QP (status RELAXED, flag ``infeasible_relaxed``)
@@ -139,7 +139,11 @@ from math import isfinite
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
-from numpy import count_nonzero
+
+try:  # numpy's C count_nonzero without its Python wrapper (the same function, 0.2 instead of 0.6 µs)
+    from numpy._core._multiarray_umath import count_nonzero  # type: ignore[import-not-found]
+except ImportError:  # pragma: no cover - numpy 1.x
+    from numpy import count_nonzero
 
 from invariance.constraints.clearance import object_radii
 from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
@@ -149,6 +153,7 @@ from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check
 from invariance.control.qp import (
     ClarabelCorrection,
     ClarabelSocp,
+    DaqpCorrection,
     OsqpCorrection,
     QPResult,
     QpsolversCorrection,
@@ -191,7 +196,7 @@ _MODE_CODES = {Mode.NOMINAL: 0, Mode.CORRECTIVE: 1, Mode.DANGEROUS_INITIAL: 2, M
 class InvarianceSettings:
     """Settings of :class:`InvarianceController`: solvers, acceleration bounds, SOCP radius, tolerances, gains."""
 
-    solver: str = "osqp"  # analytic | osqp | clarabel | qpsolvers:<name>
+    solver: str = "daqp"  # daqp | osqp | clarabel | analytic | qpsolvers:<name> (module docstring)
     accel_lower: np.ndarray | float | None = None
     accel_upper: np.ndarray | float | None = None
     use_preparatory: bool = True
@@ -297,6 +302,7 @@ class InvarianceController:
             self._jbox = JointLimitBox(self.lb, self.ub, limits.lower, limits.upper, limits.velocity, self.s.dt)
         self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
+        self._box_centre(self.lb, self.ub)
         self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
         self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
         self.prep_horizon = prep_horizon(self.s, self.lb, self.ub)
@@ -311,16 +317,18 @@ class InvarianceController:
         self._osqp = OsqpCorrection(n, evaluator.m, self.lb, self.ub)
         self._clarabel = ClarabelCorrection(n, self.lb, self.ub)  # its solvers are built on first use
         qps: dict[str, Any] = {"osqp": self._osqp, "clarabel": self._clarabel}
-        self._qp: OsqpCorrection | ClarabelCorrection | QpsolversCorrection
+        self._qp: OsqpCorrection | ClarabelCorrection | DaqpCorrection | QpsolversCorrection
         if solver in ("osqp", "analytic"):
             self._qp = self._osqp
         elif solver == "clarabel":
             self._qp = self._clarabel
+        elif solver == "daqp":
+            self._qp = qps["daqp"] = DaqpCorrection(n, self.lb, self.ub)
         elif solver.startswith("qpsolvers:"):
             self._qp = QpsolversCorrection(n, solver.split(":", 1)[1], self.lb, self.ub)
             qps[solver] = self._qp
         else:
-            raise SolverError(f"unknown solver {solver!r}: analytic, osqp, clarabel or qpsolvers:<name>")
+            raise SolverError(f"unknown solver {solver!r}: analytic, osqp, daqp, clarabel or qpsolvers:<name>")
         chain = {"analytic": ("analytic", "osqp", "clarabel"), "osqp": ("osqp", "clarabel", "analytic"),
                  "clarabel": ("clarabel", "osqp", "analytic")}.get(solver, (solver, "osqp", "clarabel", "analytic"))
         self._chain = tuple((name, qps.get(name)) for name in chain)  # (name, solver object or None: analytic)
@@ -347,9 +355,15 @@ class InvarianceController:
         """This step's box lb ≤ U ≤ ub (the joint limits' box), for the QP and SOCP solvers too."""
         self.lb, self.ub = lb, ub
         self._lb_tol, self._ub_tol = lb - 1e-12, ub + 1e-12
+        self._box_centre(lb, ub)
         solvers = (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box)
         for solver in {id(x): x for x in solvers if x is not None}.values():  # _qp is often _osqp
             solver.set_bounds(lb, ub)
+
+    def _box_centre(self, lb, ub) -> None:
+        """The box's centre and half-widths (:meth:`_box_products`; NaN where a bound is infinite, unused then)."""
+        with np.errstate(invalid="ignore"):
+            self._mid, self._half = 0.5 * (lb + ub), 0.5 * (ub - lb)
 
     def _clearance(self, objects):
         """The clearance radii of this step's rows (None: x to the objects' positions; settings'
@@ -567,7 +581,7 @@ class InvarianceController:
         replaced, tests/invariance/control/decide_oracle.py, bit for bit.)"""
         y, A, b, kind = vals.y, vals.A, vals.b, vals.kind
         is_prep, not_prep, is_cart, has_prep, p_idx, p_has, p_none = self._row_masks(kind, vals.partner)
-        ydot = A @ u_nom - b
+        ydot = A.dot(u_nom) - b  # (ndarray.dot: the same BLAS call as @, 0.7 µs less on small arrays)
         # a finite sum means every ẏ and y is finite (a finite ẏ: a finite row of A and a finite b;
         # inf·x and nan propagate); only otherwise (a non-finite entry or an overflow) the rows are
         # checked one by one
@@ -657,15 +671,15 @@ class InvarianceController:
                 prow = int(np.flatnonzero(rec)[np.argmax(y[rec])])
         elif rec_on:
             rec[:] = False
-        if not prep_on and self._takeover.any():
+        if not prep_on and count_nonzero(self._takeover):
             self._takeover[:] = False
         idx = active.nonzero()[0]
         mode_on = Mode.DANGEROUS_INITIAL if prow >= 0 else Mode.CORRECTIVE
         if idx.size == 0:
             return self._nominal(u_nom, active, flags)
-        if dt and count_nonzero((c[idx] > 0) & (y[idx] >= 0)):
+        if dt and count_nonzero(active & inside & (c > 0)):
             flags.append("rate_capped_by_bounds")  # no admissible input holds a row that is out: it rises
-        AI, bI = A[idx], b[idx] + c[idx]  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
+        AI, bI = A.take(idx, axis=0), (b + c).take(idx)  # ẏ = A U - b ≤ c  ⇔  A U ≤ b + c
         nz = self._nonzero_rows(AI, bI)
         k = int(count_nonzero(nz))
         if k < nz.size:
@@ -679,7 +693,7 @@ class InvarianceController:
         r = self._correct(u_nom, AI, bI, flags)
         if dt and idx.size < len(y) and r.u is not None and np.isfinite(r.u).all():
             # the rows left out because U_nom kept them: does the corrected input push one out?
-            out = ~active & (y + dt * (A @ r.u - b) > 0)
+            out = ~active & (y + dt * (A.dot(r.u) - b) > 0)
             if use is not None:
                 out &= use
             if prep_on:
@@ -715,14 +729,19 @@ class InvarianceController:
         would otherwise switch the row off and on every few steps). Whether any row is taken over."""
         H = self.prep_horizon
         tk = self._takeover
-        lead = np.maximum(ydot, 0.0)
-        enter = is_cart & (y + H * lead >= 0)
-        prep = is_prep & p_has
+        lead = H * np.maximum(ydot, 0.0)
+        reach = y + lead  # y_r + H max(ẏ_r, 0)
+        enter = is_cart & (reach >= 0)
         if use is not None:
             enter &= use
+        tk_on = count_nonzero(tk)
+        if not tk_on and not count_nonzero(enter):  # the common case: no repulsive row within reach
+            return False
+        prep = is_prep & p_has
+        if use is not None:
             prep = prep & use
-        if count_nonzero(tk):
-            stay = is_cart & (y + (2.0 * H) * lead >= 0)
+        if tk_on:
+            stay = is_cart & (reach + lead >= 0)  # y_r + 2H max(ẏ_r, 0) ≥ 0
             if use is not None:
                 stay &= use
             tk &= prep & (y > 0) & stay[p_idx]
@@ -730,20 +749,21 @@ class InvarianceController:
         return bool(count_nonzero(tk))
 
     def _box_products(self, A, use):
-        """(A lb, A ub) elementwise when the bounds are finite and every row is (``use`` None), else None:
-        then min(A_ij lb_j, A_ij ub_j) is the where-chain of :meth:`_rates` (up to the sign of a zero);
-        kept for :meth:`_max_rates` of the same A."""
+        """(A, A mid, |A| half) of the box lb ≤ U ≤ ub (mid = (lb + ub)/2, half = (ub - lb)/2) when the
+        bounds are finite and every row is (``use`` None), else None: then the extremes of A_i U over
+        the box are A_i mid ∓ |A_i| half (two matrix-vector products, no (m, n) temporaries); kept for
+        :meth:`_max_rates` of the same A."""
         if not self._finite_box or use is not None:
             self._prod = None
             return None
-        self._prod = (A, A * self.lb, A * self.ub)  # finite · finite: no invalid value (no errstate, ~2 µs)
+        self._prod = (A, A.dot(self._mid), np.abs(A).dot(self._half))  # finite · finite: no invalid value
         return self._prod
 
     def _max_rates(self, A, b) -> np.ndarray:
         """ẏ_max,i = max over lb ≤ U ≤ ub of A_i U - b_i (inf without bounds)."""
         prod = self._prod
         if prod is not None and prod[0] is A:  # finite bounds, finite rows: the products of _rates
-            hi = np.maximum(prod[1], prod[2]).sum(axis=1) - b
+            hi = prod[1] + prod[2] - b
             return np.where(np.isnan(hi), np.inf, hi)
         with np.errstate(invalid="ignore", over="ignore"):
             hi = np.where(A > 0, A * self.ub, np.where(A < 0, A * self.lb, 0.0)).sum(axis=1) - b
@@ -757,11 +777,13 @@ class InvarianceController:
         if self._bounded:
             prod = self._box_products(A, use)
             if prod is not None:
-                lo = np.add.reduce(np.minimum(prod[1], prod[2]), axis=1) - b
+                lo = prod[1] - prod[2] - b
+                if not isfinite(sum(lo.tolist())):  # an overflow (finite rows and bounds otherwise)
+                    lo = np.where(np.isfinite(lo), lo, -np.inf)
             else:
                 with np.errstate(invalid="ignore", over="ignore"):
                     lo = np.where(A > 0, A * self.lb, np.where(A < 0, A * self.ub, 0.0)).sum(axis=1) - b
-            lo = np.where(np.isfinite(lo), lo, -np.inf)
+                lo = np.where(np.isfinite(lo), lo, -np.inf)
             c = np.maximum(c, lo)
         if use is not None:
             c = np.where(use, c, 0.0)

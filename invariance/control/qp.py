@@ -9,6 +9,9 @@
   - :class:`OsqpCorrection`: one OSQP object set up once for at most ``m_max`` rows; each step
     only ``update`` (q, Ax, l, u) and a warm-started ``solve`` (unused rows are [-inf, inf] with
     zero coefficients, so the sparsity pattern never changes).
+  - :class:`DaqpCorrection`: DAQP (a dual active-set solver for small dense QPs, the one pink
+    uses): the exact solution of (5.2.15) in one call (no ADMM iterations, no factorization to
+    update), about 7 µs for 6 joints and a few rows against OSQP's 30 µs of update + solve.
   - :class:`ClarabelCorrection`: Clarabel (interior point, no warm start), one solver per number
     of rows built once and then only given new data (``DefaultSolver.update``).
   - :class:`QpsolversCorrection`: any solver through qpsolvers' ``solve_qp`` (slow: it rebuilds
@@ -29,6 +32,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from enum import Enum
+from math import isfinite
 from typing import Any, Callable
 
 import numpy as np
@@ -65,8 +69,10 @@ class QPResult:
 
     @property
     def ok(self) -> bool:
-        """True when the status is SOLVED and U is finite."""
-        return self.status == SolveStatus.SOLVED and self.u is not None and bool(np.isfinite(self.u).all())
+        """True when the status is SOLVED and U is finite (one sum decides; NaN and ±inf propagate)."""
+        u = self.u
+        return self.status == SolveStatus.SOLVED and u is not None and (
+            isfinite(sum(u.tolist())) or bool(np.isfinite(u).all()))
 
     @property
     def label(self) -> str:
@@ -246,6 +252,78 @@ class OsqpCorrection:
                 st = SolveStatus.SOLVED
         return QPResult(x, st, self.name, time.perf_counter() - t0, it,
                         detail=f"osqp_status_{sv}" if st == SolveStatus.OTHER else "")
+
+
+class DaqpCorrection:
+    """(5.2.15) by DAQP (dual active set, dense): min ½‖U - U_nom‖²_W s.t. A U ≤ b, lb ≤ U ≤ ub.
+
+    Nothing is kept between steps: for n ≈ 6-12 joints and a few rows one ``daqp.solve`` (the box
+    as DAQP's simple bounds, the rows as its general constraints) is cheaper than updating a
+    persistent workspace, and its solution is the active-set one (exact to rounding, not to an
+    ADMM tolerance). ``primal_tol`` is the constraint violation DAQP accepts (1e-9: OSQP's eps of
+    :class:`OsqpCorrection` is 1e-8). Exit flags: 1 → SOLVED, -1 → INFEASIBLE, -4 → MAX_ITER, any
+    other → OTHER (detail ``daqp_exitflag_<k>``, e.g. -2 cycling)."""
+
+    name = "daqp"
+
+    def __init__(self, n: int, lb=None, ub=None, primal_tol: float = 1e-9, iter_limit: int = 1000, weights=None):
+        import daqp
+
+        self._daqp = daqp
+        self.n = n
+        self.primal_tol, self.iter_limit = float(primal_tol), int(iter_limit)
+        w = np.ones(n) if weights is None else np.broadcast_to(np.asarray(weights, float), (n,)).copy()
+        if not np.all(np.isfinite(w) & (w > 0)):
+            raise SolverError(f"DAQP weights must be positive and finite, got {w.tolist()}")
+        self._w = None if weights is None else w
+        self._H = np.diag(w)
+        self.set_bounds(lb, ub)
+
+    def set_bounds(self, lb, ub) -> None:
+        """New box lb ≤ U ≤ ub for the next solves."""
+        self.lb, self.ub = _bounds(self.n, lb, ub)
+        self._bu0 = np.minimum(self.ub, _DAQP_INF)
+        self._bl0 = np.maximum(self.lb, -_DAQP_INF)
+        self._sized = -1  # the bound vectors are rebuilt for the next row count
+
+    def solve(self, u_nom, A, b) -> QPResult:
+        """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (DAQP)."""
+        t0 = time.perf_counter()
+        m = len(A)
+        n = self.n
+        if m != self._sized:  # [box; rows]: the box part is fixed until set_bounds
+            self._bu = np.r_[self._bu0, np.zeros(m)]
+            self._bl = np.r_[self._bl0, np.full(m, -_DAQP_INF)]
+            self._sense = np.zeros(n + m, dtype=np.intc)
+            self._sized = m
+        u_nom, A = np.asarray(u_nom, float), np.asarray(A, float)
+        # DAQP takes a NaN row as never violated (every comparison false): non-finite data is refused
+        # here (b may be +inf: no row; one sum decides the common case)
+        sb = sum(b.tolist()) if type(b) is np.ndarray else float(np.sum(b))
+        if not (isfinite(sum(A.ravel().tolist()) + sum(u_nom.tolist()))
+                or (np.isfinite(A).all() and np.isfinite(u_nom).all())) or (sb != sb and np.isnan(b).any()):
+            return QPResult(None, SolveStatus.ERROR, self.name, time.perf_counter() - t0, detail="nonfinite_data")
+        np.minimum(b, _DAQP_INF, out=self._bu[n:])
+        f = -u_nom if self._w is None else -self._w * u_nom
+        if not A.flags.c_contiguous:  # DAQP reads A row-major
+            A = np.ascontiguousarray(A)
+        try:
+            x, _, flag, info = self._daqp.solve(self._H, f, A, self._bu, self._bl,
+                                                self._sense, primal_tol=self.primal_tol,
+                                                iter_limit=self.iter_limit)
+        except Exception as exc:  # noqa: BLE001
+            return QPResult(None, SolveStatus.ERROR, self.name, time.perf_counter() - t0, detail=type(exc).__name__)
+        st = _DAQP_STATUS.get(flag, SolveStatus.OTHER)
+        if st != SolveStatus.SOLVED:
+            x = None
+        elif not (isfinite(sum(x.tolist())) or np.isfinite(x).all()):
+            x, st = None, SolveStatus.OTHER
+        return QPResult(x, st, self.name, time.perf_counter() - t0, info["iterations"],
+                        detail=f"daqp_exitflag_{flag}" if st == SolveStatus.OTHER else "")
+
+
+_DAQP_INF = 1e30  # DAQP's infinity (DAQP_INF)
+_DAQP_STATUS = {1: SolveStatus.SOLVED, -1: SolveStatus.INFEASIBLE, -4: SolveStatus.MAX_ITER}
 
 
 _OSQP_STATUS = {1: SolveStatus.SOLVED, 2: SolveStatus.INACCURATE, 3: SolveStatus.INFEASIBLE, 4: SolveStatus.INFEASIBLE,

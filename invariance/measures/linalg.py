@@ -5,6 +5,7 @@ manipulability matrices (:mod:`invariance.measures.manipulability`,
 through :func:`numpy.linalg.eigh` itself (its values, its errors)."""
 from __future__ import annotations
 
+from math import isfinite
 from typing import Any, Callable
 
 import numpy as np
@@ -19,10 +20,12 @@ except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
 
 
 def eigh_into(A: np.ndarray, lam: np.ndarray, U: np.ndarray) -> None:
-    """lam, U = numpy.linalg.eigh(A) (ascending, lower triangle), written into the given float64 arrays."""
-    if _EIGH is not None and np.isfinite(A).all():
+    """lam, U = numpy.linalg.eigh(A) (ascending, lower triangle), written into the given float64 arrays.
+    (Finiteness is one Python sum of the entries: NaN and ±inf propagate; an overflow of the sum
+    only sends a finite A the slow way.)"""
+    if _EIGH is not None and isfinite(sum(A.ravel().tolist())):
         _EIGH(A, signature="d->dd", out=(lam, U))
-        if np.isfinite(lam).all():
+        if isfinite(sum(lam.ravel().tolist())):
             return
     lam[...], U[...] = np.linalg.eigh(A)
 

@@ -70,8 +70,9 @@ def test_generated_code_does_not_grow_with_points(indy7):
 
 @pytest.mark.parametrize("bounds", [(-5.0, 7.0), (np.array([-1, -2, -3, -4, -5, -6.0]), 3.0), (None, 2.0)])
 def test_box_rates_equal_the_where_chain(indy7, bounds):
-    """ẏ_min and ẏ_max from the shared products (finite bounds) = the where-chain of the reference,
-    also for zero entries of A; infinite bounds take the where-chain itself."""
+    """ẏ_min and ẏ_max from the shared products (finite bounds: A mid ∓ |A| half) = the where-chain of
+    the reference to rounding (a sum in another order: within 1e-14 of the row's scale Σ|A_ij| max(|lb_j|,
+    |ub_j|) + |b_i|), also for zero entries of A; infinite bounds take the where-chain itself (bit for bit)."""
     ev = _cset(indy7, 2).build(compile=False)
     ctl = InvarianceController(ev, lambda q, dq, t: np.zeros(6),
                                InvarianceSettings(accel_lower=bounds[0], accel_upper=bounds[1]))
@@ -86,6 +87,13 @@ def test_box_rates_equal_the_where_chain(indy7, bounds):
     lo = np.where(np.isfinite(lo), lo, -np.inf)
     hi = np.where(np.isnan(hi), np.inf, hi)
     c = ctl._rates(y, A, b, None)
-    assert (ctl._prod is not None) == bool(np.isfinite(lb).all() and np.isfinite(ub).all())
-    assert np.array_equal(c, np.maximum(-y / ctl.s.dt, lo))
-    assert np.array_equal(ctl._max_rates(A, b), hi)
+    finite = bool(np.isfinite(lb).all() and np.isfinite(ub).all())
+    assert (ctl._prod is not None) == finite
+    if not finite:
+        assert np.array_equal(c, np.maximum(-y / ctl.s.dt, lo))
+        assert np.array_equal(ctl._max_rates(A, b), hi)
+        return
+    scale = np.abs(A) @ np.maximum(np.abs(lb), np.abs(ub)) + np.abs(b)
+    assert np.all(np.abs(c - np.maximum(-y / ctl.s.dt, lo)) <= 1e-14 * scale)
+    assert np.all(np.abs(ctl._max_rates(A, b) - hi) <= 1e-14 * scale)
+    assert not np.array_equal(lo, hi)  # the two extremes are not confused

@@ -4,6 +4,7 @@ import pytest
 
 from invariance.control.qp import (
     ClarabelCorrection,
+    DaqpCorrection,
     OsqpCorrection,
     QpsolversCorrection,
     SolveStatus,
@@ -12,6 +13,7 @@ from invariance.control.qp import (
     socp_analytic,
     socp_clarabel,
 )
+from invariance.errors import SolverError
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
@@ -40,7 +42,8 @@ def test_solvers_agree_and_satisfy_kkt(seed):
     A, b, u_nom = rng.normal(size=(m, n)), rng.normal(size=m), rng.normal(size=n) * 3
     lb, ub = -np.full(n, 4.0), np.full(n, 4.0)
     sols = {}
-    for s in (OsqpCorrection(n, 10, lb, ub), ClarabelCorrection(n, lb, ub), QpsolversCorrection(n, "clarabel", lb, ub)):
+    for s in (OsqpCorrection(n, 10, lb, ub), DaqpCorrection(n, lb, ub), ClarabelCorrection(n, lb, ub),
+              QpsolversCorrection(n, "clarabel", lb, ub)):
         r = s.solve(u_nom, A, b)
         assert r.ok, (s.name, r.status)
         assert r.solve_time > 0
@@ -62,6 +65,54 @@ def test_osqp_persistent_object_warm_starts_over_changing_active_sets():
         if m <= n:
             assert r1.ok and r2.ok
             np.testing.assert_allclose(r1.u, r2.u, atol=1e-6)
+
+
+def test_daqp_over_changing_row_counts_bounds_and_weights_equals_clarabel():
+    """DaqpCorrection keeps nothing between solves but its bound vectors (per row count): any
+    sequence of row counts, a moved box (set_bounds) and weights give Clarabel's solution of
+    min ½(U - U_nom)ᵀW(U - U_nom) s.t. A U ≤ b, lb ≤ U ≤ ub, feasible to DAQP's 1e-9."""
+    from qpsolvers import solve_qp
+
+    rng = np.random.default_rng(4)
+    n = 7
+    d = DaqpCorrection(n, -5.0, 5.0)
+    w = rng.uniform(0.5, 3.0, n)
+    dw = DaqpCorrection(n, -5.0, 5.0, weights=w)
+    for k in range(40):
+        m = int(rng.integers(1, 10))
+        A, b, u_nom = rng.normal(size=(m, n)), rng.normal(size=m), rng.normal(size=n) * 4
+        if k == 20:  # the joint limits' box moves (JointLimitBox)
+            lb, ub = -rng.uniform(1, 5, n), rng.uniform(1, 5, n)
+            d.set_bounds(lb, ub)
+            dw.set_bounds(lb, ub)
+        lb, ub = d.lb, d.ub
+        for s, W in ((d, np.ones(n)), (dw, w)):
+            r = s.solve(u_nom, A, b)
+            ref = solve_qp(np.diag(W), -W * u_nom, A, b, lb=lb, ub=ub, solver="clarabel", tol_gap_abs=1e-11,
+                           tol_gap_rel=1e-11, tol_feas=1e-11)
+            if ref is None:
+                assert r.status == SolveStatus.INFEASIBLE, (k, r.label)
+                continue
+            assert r.ok and r.iterations >= 0, (k, r.label)
+            assert np.max(A @ r.u - b) <= 1e-9 and np.all(r.u >= lb - 1e-9) and np.all(r.u <= ub + 1e-9)
+            np.testing.assert_allclose(r.u, ref, atol=1e-6, err_msg=str(k))
+    with pytest.raises(SolverError, match="weights"):
+        DaqpCorrection(3, weights=[1.0, 0.0, 1.0])
+
+
+def test_daqp_without_bounds_and_its_iteration_limit():
+    """Infinite bounds are DAQP's ±1e30 (never active); an iteration limit too small gives MAX_ITER
+    (a solver fault: the controller's chain goes on to OSQP), not a wrong input."""
+    rng = np.random.default_rng(5)
+    n, m = 6, 5
+    A, b, u_nom = rng.normal(size=(m, n)), rng.normal(size=m) - 3.0, rng.normal(size=n) * 5
+    r = DaqpCorrection(n).solve(u_nom, A, b)
+    assert r.ok
+    np.testing.assert_allclose(r.u, ClarabelCorrection(n).solve(u_nom, A, b).u, atol=1e-6)
+    assert kkt_ok(r.u, u_nom, A, b, np.full(n, -np.inf), np.full(n, np.inf))
+    assert r.iterations >= 2  # several rows active at the solution: more than one pivot
+    short = DaqpCorrection(n, iter_limit=1).solve(u_nom, A, b)
+    assert short.u is None and short.status == SolveStatus.MAX_ITER
 
 
 def test_analytic_equals_qp_for_one_active_row_and_for_nonnegative_multipliers():
@@ -94,9 +145,9 @@ def test_infeasible_qp_gives_status_and_relaxed_input():
     A = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])
     b = np.array([-1.0, -1.0])  # u0 ≤ -1 and u0 ≥ 1: conflicting
     u_nom = np.ones(n)
-    for s in (OsqpCorrection(n, 4), ClarabelCorrection(n)):
+    for s in (OsqpCorrection(n, 4), DaqpCorrection(n), ClarabelCorrection(n)):
         r = s.solve(u_nom, A, b)
-        assert not r.ok and r.status == SolveStatus.INFEASIBLE
+        assert not r.ok and r.status == SolveStatus.INFEASIBLE, s.name
     rr = relaxed_correction(u_nom, A, b)
     assert rr.u is not None and np.all(np.isfinite(rr.u))
     np.testing.assert_allclose(rr.u, [0.0, 1.0, 1.0, 1.0], atol=1e-5)  # violation split evenly
@@ -111,6 +162,9 @@ def test_nonfinite_data_gives_status_not_exception():
     assert not r.ok
     r = ClarabelCorrection(3).solve(np.zeros(3), np.array([[np.inf, 0, 0]]), np.array([0.0]))
     assert not r.ok
+    for bad in (np.nan, np.inf):
+        r = DaqpCorrection(3).solve(np.zeros(3), np.array([[bad, 0, 0]]), np.array([0.0]))
+        assert not r.ok and r.u is None, (bad, r.label)
     r = socp_analytic(np.array([np.nan, 1.0]), 1.0)
     assert r.status == SolveStatus.DEGENERATE and np.all(np.isfinite(r.u))
 

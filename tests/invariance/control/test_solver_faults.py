@@ -177,8 +177,8 @@ def test_socp_clarabel_fault_falls_back_to_the_analytic_socp(monkeypatch, how):
         u, info = controller(ev, [0.0, 0.0], socp_radius=3.0, socp_solver="clarabel",
                              socp_keep_repulsive=keep).step(np.zeros(2), np.zeros(2))
         # the SOCP only gives the preparatory rows' rate ẏ*_p (here the analytic one: A_p U = -r‖A_p‖);
-        # the input is the QP's (OSQP: Clarabel is broken), U_0 ≤ -1.5 and 2 U_1 ≤ -3
-        assert info.mode == Mode.DANGEROUS_INITIAL and info.solver == "osqp" and info.prep_row == 3
+        # the input is the QP's (the default DAQP: Clarabel is broken), U_0 ≤ -1.5 and 2 U_1 ≤ -3
+        assert info.mode == Mode.DANGEROUS_INITIAL and info.solver == "daqp" and info.prep_row == 3
         assert f"socp_clarabel_{'error:RuntimeError' if how == 'raise' else 'max_iter'}" in info.flags
         np.testing.assert_allclose(u, [-1.5, -1.5], atol=1e-6)  # half the rate: c_p = ẏ*_p/2
 
