@@ -78,7 +78,7 @@ from invariance.control.protocol import (
 )
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint, ControlPointSet
-from invariance.measures.manipulability import compiled_eigh, manipulability
+from invariance.measures.manipulability import compiled_matrices, manipulability
 from invariance.measures.potentials import potential as get_potential
 from invariance.measures.target_direction import _norm, repulsive_direction
 from invariance.objects import ObjectState
@@ -202,17 +202,16 @@ class HierarchicalController:
         obj = np.array([o.position for o in objects], dtype=float).reshape(-1, 3)
         fused = self._fused_kernel()
         if fused is not None and obj.size:
-            pre = compiled_eigh(self.cps, q, p.weight)
-            if pre is not None:
-                o, lam, U = pre
+            o = compiled_matrices(self.cps, q, p.weight)
+            if o is not None:
                 pos = o["positions"]
                 x_obj = obj[0] if len(obj) == 1 else obj[np.argmin(_norm(pos[:, None, :] - obj[None, :, :]), axis=1)]
                 jac = o["jacobians"]
-                V_r, mu, V_p, qdot_a, eta, omega1, omega2, projected = fused(
-                    lam, U, o["dA"], pos, x_obj, jac[:, 3:], o["A"])
+                V_r, mu, V_p, lam1, qdot_a, eta, omega1, omega2, projected = fused(
+                    o["dA"], pos, x_obj, jac[:, 3:], o["A"])
                 if self._potential is None:
                     V_p = np.zeros(len(mu))
-                return self._finish(q, dq, t, pos, jac, lam[:, 0], x_obj, None, V_r, mu, V_p, qdot_a, eta, omega1,
+                return self._finish(q, dq, t, pos, jac, lam1, x_obj, None, V_r, mu, V_p, qdot_a, eta, omega1,
                                     omega2, projected)
         if self.body is None:
             state = manipulability(self.cps, q, weight=p.weight)  # once per step, shared by all terms

@@ -10,6 +10,7 @@ import casadi as ca
 
 from invariance.codegen.compiler import CompiledFunction, split
 from invariance.codegen.mapped_kernel import map_points
+from invariance.codegen.symmetric_eigen import jacobi_eigen3
 
 
 class StepKernel:
@@ -93,7 +94,8 @@ def _combine(V_r, mu, dVr, gp, etas, zeta, k_r, k_p, preparatory: bool):
 
 
 class FusedStepKernel:
-    """Everything of one hierarchical step after numpy's eigh in one compiled call: the eigen-derivatives
+    """Everything of one hierarchical step after the manipulability kernel in one compiled call: the
+    eigen-pairs of A (cyclic Jacobi, :mod:`invariance.codegen.symmetric_eigen`), the eigen-derivatives
     (A.3.22)-(A.3.24), the repulsive target direction (4.4.45)-(4.4.47), the PSD distance (4.3.38)-(4.3.39)
     (``preparatory``) and the step arithmetic of :class:`StepKernel`, the per-point functions of
     :class:`~invariance.measures.manipulability_kernel.EigenKernel`,
@@ -102,9 +104,10 @@ class FusedStepKernel:
     per-point function and mapped over the points (the same operations as the four calls; the tests
     compare them).
 
-    Inputs (all points): λ descending (P, 3), U (P, 3, 3), ∂A (P, n, 3, 3), positions, x_obj, J_v, A;
-    parameters V_danger, V_emergency, μ_threshold, λ_tar (per point), k_r, k_p, k (set once).
-    Outputs: V_r, μ, V_p (0 without the preparatory potential), q̇_a, η, ω1, ω2, projected."""
+    Inputs (all points): ∂A (P, n, 3, 3), positions, x_obj, J_v, A; parameters V_danger, V_emergency,
+    μ_threshold, λ_tar (per point), k_r, k_p, k (set once). Outputs: V_r, μ, V_p (0 without the
+    preparatory potential), λ1, q̇_a, η, ω1, ω2, projected. (Until the eigen-pairs were compiled, λ
+    and U came from numpy's eigh between the two calls: 3 µs per point in LAPACK.)"""
 
     def __init__(self, P: int, n: int, preparatory: bool, rtol: float, r_floor: float):
         from invariance.measures.manipulability_kernel import eigen_point_function
@@ -115,8 +118,11 @@ class FusedStepKernel:
         self.P, self.n, self.preparatory = P, n, preparatory
         m = 3
         sym = ca.SX.sym
-        lam, U, dA, pos, obj, Jv, A = (sym(k, s) for k, s in (("lam", m), ("U", m * m), ("dA", n * m * m),
-                                                                ("pos", 3), ("obj", 3), ("Jv", 3 * n), ("A", 9)))
+        dA, pos, obj, Jv, A = (sym(k, s) for k, s in (("dA", n * m * m), ("pos", 3), ("obj", 3), ("Jv", 3 * n),
+                                                      ("A", 9)))
+        lam_a, U_a = jacobi_eigen3(ca.reshape(A, 3, 3))  # ascending, eigenvectors as columns
+        lam = lam_a[::-1]  # descending, as numpy's eigh reversed
+        U = ca.vec(U_a[:, ::-1].T)  # row-major, the columns in that order
         vd, ve, muth, lam_tar, kk = (sym(k) for k in ("vd", "ve", "muth", "lam_tar", "k"))
         u, du, undef = repulsive_point_function(n, r_floor)(pos, obj, Jv)
         if preparatory:
@@ -129,17 +135,17 @@ class FusedStepKernel:
         else:
             V_p, gp = ca.SX(0.0), ca.SX.zeros(n)
         outs = step_point_function(n)(pos, obj, Jv, u, A, gp, vd, ve, muth)
-        one = ca.Function("hier_fused_point", [lam, U, dA, pos, obj, Jv, A, vd, ve, muth, lam_tar, kk],
-                          [ca.densify(o) for o in (*outs, V_p)])
-        sizes = {"lam": m * P, "U": m * m * P, "dA": n * m * m * P, "pos": 3 * P, "obj": 3 * P, "Jv": 3 * n * P,
+        one = ca.Function("hier_fused_point", [dA, pos, obj, Jv, A, vd, ve, muth, lam_tar, kk],
+                          [ca.densify(o) for o in (*outs, V_p, lam[0])])
+        sizes = {"dA": n * m * m * P, "pos": 3 * P, "obj": 3 * P, "Jv": 3 * n * P,
                  "A": 9 * P, "vd": P, "ve": P, "muth": P, "lam_tar": P, "k": 3}
         z = ca.MX.sym("z", sum(sizes.values()))
         seg = split(z, sizes.items())
         k3 = seg["k"]
         args = [ca.reshape(seg[key], s // P, P) for key, s in sizes.items() if key != "k"]
-        V_r, mu, dVr, gp_, etas, zeta, Vp = map_points(one, P, [*args, k3[2]])
+        V_r, mu, dVr, gp_, etas, zeta, Vp, lam1 = map_points(one, P, [*args, k3[2]])
         out = _combine(V_r, mu, dVr, gp_, etas, zeta, k3[0], k3[1], preparatory)
-        out = ca.vertcat(out, ca.vec(Vp))
+        out = ca.vertcat(out, ca.vec(Vp), ca.vec(lam1))
         self.compiled = CompiledFunction(ca.Function("hier_fused", [z], [ca.densify(out)]))
         self.ok = self.compiled.mode == "compiled"
         self._in = self.compiled.input_views(sizes.items())
@@ -150,11 +156,9 @@ class FusedStepKernel:
         inp["vd"][:], inp["ve"][:], inp["muth"][:], inp["lam_tar"][:] = v_danger, v_emergency, mu_threshold, lam_tar
         inp["k"][:] = (k_r, k_p, k)
 
-    def __call__(self, lam, U, dA, positions, x_obj, Jv, A):
-        """One compiled call: (V_r, μ, V_p, q̇_a, η, ω1, ω2, projected); x_obj (3,) or (P, 3)."""
+    def __call__(self, dA, positions, x_obj, Jv, A):
+        """One compiled call: (V_r, μ, V_p, λ1, q̇_a, η, ω1, ω2, projected); x_obj (3,) or (P, 3)."""
         P, n, inp = self.P, self.n, self._in
-        inp["lam"].reshape(P, 3)[...] = lam
-        inp["U"].reshape(P, 3, 3)[...] = U
         if self.preparatory:
             inp["dA"].reshape(P, n, 3, 3)[...] = dA
         inp["pos"].reshape(P, 3)[...] = positions
@@ -165,4 +169,5 @@ class FusedStepKernel:
         V_r, mu = out[:P], out[P:2 * P]
         qdot_a = out[2 * P:2 * P + n]
         eta, omega1, omega2, projected = out[2 * P + n:2 * P + n + 4].tolist()
-        return V_r, mu, out[2 * P + n + 4:], qdot_a, eta, omega1, omega2, projected != 0.0
+        o = 2 * P + n + 4
+        return V_r, mu, out[o:o + P], out[o + P:o + 2 * P], qdot_a, eta, omega1, omega2, projected != 0.0

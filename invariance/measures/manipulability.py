@@ -190,16 +190,14 @@ def _compiled_state(cps: ControlPointSet, kern, q: np.ndarray, weight: str, Phi:
     )
 
 
-def compiled_eigh(cps: ControlPointSet, q: np.ndarray, weight: str = "kinematic"):
-    """The compiled path of :func:`manipulability` (translational Φ) up to numpy's eigh, without the
-    eigen-derivatives: (the kernel's outputs by name, λ (P, 3) descending, U (P, 3, 3) its columns in
-    that order), or None when the kernels are not compiled (the hierarchical controller's fused step,
-    :class:`~invariance.control.hierarchical_kernel.FusedStepKernel`, computes the rest in one call)."""
+def compiled_matrices(cps: ControlPointSet, q: np.ndarray, weight: str = "kinematic"):
+    """The compiled path of :func:`manipulability` (translational Φ) up to the matrices A, ∂A, without
+    their eigen-pairs: the kernel's outputs by name, or None when the kernels are not compiled (the
+    hierarchical controller's fused step, :class:`~invariance.control.hierarchical_kernel.FusedStepKernel`,
+    computes the eigen-pairs and the rest in one call)."""
     kern = cps.kernel(weight, TRANSLATIONAL)
     if kern is None or kern.compiled.mode != "compiled":
         return None
     q = np.asarray(q, dtype=float)
     Minv = pin.computeMinverse(cps.model, cps.data, q) if weight == "dynamic" else None
-    o = kern.evaluate(q, Minv)
-    lam, U = eigh(o["A"])
-    return o, lam[:, ::-1], U[:, :, ::-1]
+    return kern.evaluate(q, Minv)
