@@ -143,6 +143,16 @@ def pinocchio_floor(model, points, what):
     return {"J": j_only, "JdJ": j_jdot, "JdJM": j_jdot_minv}[what]
 
 
+def held_state_step(c, ob):
+    """One step of an invariance controller at the benchmark's fixed state. The state does not move, so
+    its sampled-data margin would read the held state as a residual (y - ŷ⁺ = -T ẏ(U) > 0 where the
+    correction lowers a row) and ask for more every step; the prediction is set to the measured y after
+    the step instead (ε = 0, computed: a row that follows its prediction, as in a moving loop)."""
+    r = c.step(Q, DQ, ob)
+    c._pred = r[1].y
+    return r
+
+
 def solver_of(result) -> tuple[str | None, tuple]:
     """(the solver a step reports, its flags): ``info.solver`` of a controller's (u, info), None for
     a step without one (the hierarchical controller, Pinocchio)."""
@@ -167,7 +177,7 @@ def cases(P):
                                ("inv-analytic", "analytic", False),
                                ("inv-osqp-df", "osqp", False)):
         c = invariance_controller(model, tp, solver, prep)
-        out[name] = ((lambda c=c: c.step(Q, DQ, ob)), solver)
+        out[name] = ((lambda c=c: held_state_step(c, ob)), solver)
     for case in ("rep", "kin", "dyn"):
         c = hierarchical_controller(model, lp, case)
         out[f"hier-{case}"] = ((lambda c=c: c.step(Q, DQ, obj_h, 0.0)), None)

@@ -34,6 +34,16 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    with ẏ ≤ 0 leaves), and never asks for more than the bounds give (a single row is always
    feasible; what is left over one step is the second-order term ½ T² ÿ, which does not
    accumulate because every step starts from the measured y). (dt None: c_i = 0.)
+   The sampled-data margin: that term is measured, not assumed. Each step keeps the prediction
+   ŷ_i⁺ = y_i + T ẏ_i(U) of its command U; at the next step ε_i = max(0, y_i - ŷ_i⁻) is the
+   residual the held input left (½T²ÿ of the exact step, plus whatever the arm's tracking and the
+   object did that the model did not say), and the activation of 2., the rates c_i and the re-check
+   of 5. use y_i + ε_i in place of y_i (ÿ is continuous, so the next step leaves about the same):
+
+       I = {i : y_i + ε_i + T ẏ_i(U_nom) ≥ 0},   c_i = max(-(y_i + ε_i)/T, ẏ_min,i).
+
+   Without it a row held at its threshold while ÿ_i > 0 (the input at the box's corners, the arm
+   fast: ÿ ~ 10³ s⁻²) rises by ½T²ÿ every step.
 4. Recovery, the dangerous initial state (5.3.29) as one QP. For a considered preparatory row p
    with y_p > 0 (its repulsive row is the partner r):
 
@@ -66,7 +76,10 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    min ‖U - U_nom‖² s.t. A_I U ≤ b_I + c_I, lb ≤ U ≤ ub: analytic (5.2.16) when it applies and
    respects the bounds, else OSQP (persistent, warm-started) or Clarabel. A row left out of I
    (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
-   QP solved once more (flag ``rows_added``).
+   QP solved once more (flag ``rows_added``). If the rows exclude each other and preparatory rows
+   are among them, the QP is solved once more without the preparatory rows (flag
+   ``prep_rows_yielded``; each repulsive row alone is feasible by the choice of c_j), and that input
+   is used if it solves: a repulsive row is never traded for h_p, not even through the relaxed QP.
 
 Joint limits (``limits=`` a :class:`~invariance.control.joint_box.JointLimits`, given by the experiment
 runner from the robot; setting ``joint_limits``, default on; U = q̈ with a finite box and ``dt`` only):
@@ -340,6 +353,7 @@ class InvarianceController:
         self._box_radius = float(np.linalg.norm(box)) if np.isfinite(box).all() else None
         self.command = Command.TORQUE if self.s.input == "torque" else Command.ACCELERATION
         self._dq_last = np.zeros(n)  # the last finite q̇ (the brake of a sensor fault)
+        self._pred: np.ndarray | None = None  # ŷ⁺ = y + T ẏ(U) of the last step (the sampled-data margin)
         cset = getattr(evaluator, "cset", None)
         self._n_objects = getattr(cset, "n_objects", None)  # the objects the rows use (extra ones are ignored)
         self._last_geometry: tuple | None = None  # (point motion, objects) of the last step without contact
@@ -432,6 +446,7 @@ class InvarianceController:
         q, dq = check_joint_state(q, dq, self.n, "InvarianceController.step")
         bad = nonfinite_inputs(q, dq, objects[:self._n_objects] if objects and self._n_objects else objects)
         if bad:
+            self._pred = None  # no rows this step: no margin from it
             return self._sensor_fault(dq, bad, t0)
         self._dq_last = dq.copy()
         flags: list[str] = []
@@ -451,6 +466,7 @@ class InvarianceController:
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
         except Exception as exc:  # noqa: BLE001 - never raise in the loop
             log.warning("constraint evaluation failed: %s", exc)
+            self._pred = None
             u = self._brake(dq)
             return u, InvarianceInfo(Mode.FALLBACK, "none", SolveStatus.ERROR, ("fallback_brake",),
                                      np.zeros(0, int), -1, 0.0, 0.0, time.perf_counter() - t0, np.zeros(0), u,
@@ -467,6 +483,7 @@ class InvarianceController:
             flags.append("fallback_brake")
             u, mode = self._brake(dq), Mode.FALLBACK
         status, detail = r_status if isinstance(r_status, tuple) else (r_status, "")
+        self._predict(vals, u)
         t2 = time.perf_counter()
         return u, InvarianceInfo(mode, solver, status, tuple(flags), active, prow, tsol, t1 - t0, t2 - t0, vals.y,
                                  u_nom, vals.kind, detail)
@@ -611,8 +628,9 @@ class InvarianceController:
         if has_prep and not self.s.use_preparatory:
             use = not_prep if use is None else use & not_prep
         dt = self.s.dt
+        ye = self._margin(y)  # y + ε, the sampled-data margin (module docstring, 3.)
         if dt:  # the sampled activation: the nominal input would leave the set within one step
-            active = y + dt * ydot >= 0
+            active = ye + dt * ydot >= 0
         else:  # (5.2.13) as printed
             active = inside & (ydot >= 0)
         if use is not None:
@@ -628,7 +646,7 @@ class InvarianceController:
                 rec[:] = False
             return self._nominal(u_nom, active, flags)
         # --- the right-hand sides: ẏ_i ≤ c_i (module docstring, the sampled-data rule)
-        c = self._rates(y, A, b, use)
+        c = self._rates(ye, A, b, use)
         # --- preparatory rows: considered while their repulsive row is enforced (section 5.3.3)
         prow = -1
         if prep_on:
@@ -654,7 +672,7 @@ class InvarianceController:
                     # a repulsive row no admissible input holds (rate capped by the bounds: it has
                     # lost its authority, e.g. A_r ≈ 0 along a singular direction) is left to the
                     # preparatory rows (section 5.3.3): kept neither in the SOCP nor in the QP
-                    lost = active & is_cart & (c > -y / dt)
+                    lost = active & is_cart & (c > -ye / dt)
                     if lost.any():
                         flags.append("repulsive_rows_lost")
                         active &= ~lost
@@ -690,10 +708,11 @@ class InvarianceController:
             AI, bI = AI[nz], bI[nz]
         if k > self.n:
             flags.append("more_active_than_dof")
-        r = self._correct(u_nom, AI, bI, flags)
+        r = self._yield_prep(self._correct(u_nom, AI, bI, flags), u_nom, AI, bI,
+                             (kind.take(idx) if k == nz.size else kind.take(idx)[nz]), flags)
         if dt and idx.size < len(y) and r.u is not None and np.isfinite(r.u).all():
             # the rows left out because U_nom kept them: does the corrected input push one out?
-            out = ~active & (y + dt * (A.dot(r.u) - b) > 0)
+            out = ~active & (ye + dt * (A.dot(r.u) - b) > 0)
             if use is not None:
                 out &= use
             if prep_on:
@@ -706,10 +725,49 @@ class InvarianceController:
                 idx = np.flatnonzero(active)
                 AI, bI = A[idx], b[idx] + c[idx]
                 keep = self._nonzero_rows(AI, bI)
-                r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
+                r2 = self._yield_prep(self._correct(u_nom, AI[keep], bI[keep], flags), u_nom, AI[keep], bI[keep],
+                                      kind.take(idx)[keep], flags)
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
+
+    def _predict(self, vals: ConstraintValues, u) -> None:
+        """Keep ŷ⁺ = y + T ẏ(U) of this step's command (the sampled-data margin, module docstring 3.)."""
+        dt = self.s.dt
+        if dt and len(vals.y) and u is not None:
+            with np.errstate(invalid="ignore", over="ignore"):
+                self._pred = vals.y + dt * (vals.A.dot(u) - vals.b)
+        else:
+            self._pred = None
+
+    def _margin(self, y) -> np.ndarray:
+        """y + ε, ε = max(0, y - ŷ⁻) the residual the last step's held command left (module docstring 3.);
+        y itself before the first step, without dt, or where the prediction is not finite."""
+        pred = self._pred
+        if pred is None or pred.shape != y.shape:
+            return y
+        eps = y - pred
+        if not isfinite(sum(eps.tolist())):
+            eps = np.where(np.isfinite(eps), eps, 0.0)
+        if not count_nonzero(eps > 0.0):
+            return y
+        return y + np.maximum(eps, 0.0)
+
+    def _yield_prep(self, r: QPResult, u_nom, AI, bI, kinds, flags) -> QPResult:
+        """A relaxed QP (its rows exclude each other) with preparatory rows among them: the QP once more
+        without them (each repulsive row alone is feasible within the bounds by the choice of c_j), used
+        if it solves (flag ``prep_rows_yielded``): a repulsive row is never traded for h_p."""
+        if r.status != SolveStatus.RELAXED:
+            return r
+        soft = kinds == PREP
+        n_soft = count_nonzero(soft)
+        if not n_soft or n_soft == soft.size:
+            return r
+        r2 = self._correct(u_nom, AI[~soft], bI[~soft], [])
+        if r2.ok:
+            flags.append("prep_rows_yielded")
+            return r2
+        return r
 
     def _nonzero_rows(self, AI, bI) -> np.ndarray:
         """The rows U can influence: ‖A_i‖ > zero_row_tol (1 + |b_i + c_i|) (Fig. 1.2; ‖A_i‖ as np.linalg.norm)."""

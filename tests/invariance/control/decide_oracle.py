@@ -53,14 +53,20 @@ class ReferenceDecision(InvarianceController):
         if not self.s.use_preparatory and has_prep:
             use = not_prep if use is None else use & not_prep
         dt = self.s.dt
+        pred = self._pred  # the sampled-data margin: y + ε, ε = max(0, y - ŷ⁻) the last step's residual
+        if pred is not None and pred.shape == y.shape:
+            eps = y - pred
+            ye = y + np.maximum(np.where(np.isfinite(eps), eps, 0.0), 0.0)
+        else:
+            ye = y
         if dt:  # the sampled activation: the nominal input would leave the set within one step
-            active = y + dt * ydot >= 0
+            active = ye + dt * ydot >= 0
         else:  # (5.2.13) as printed
             active = inside & (ydot >= 0)
         if use is not None:
             active &= use
         # --- the right-hand sides: ẏ_i ≤ c_i (module docstring, the sampled-data rule)
-        c = self._rates(y, A, b, use)
+        c = self._rates(ye, A, b, use)
         # --- preparatory rows: considered while their repulsive row is enforced (section 5.3.3)
         prow = -1
         rec = self._recovering
@@ -86,7 +92,7 @@ class ReferenceDecision(InvarianceController):
                     # a repulsive row no admissible input holds (rate capped by the bounds: it has
                     # lost its authority, e.g. A_r ≈ 0 along a singular direction) is left to the
                     # preparatory rows (section 5.3.3): kept neither in the SOCP nor in the QP
-                    lost = active & is_cart & (c > -y / dt)
+                    lost = active & is_cart & (c > -ye / dt)
                     if lost.any():
                         flags.append("repulsive_rows_lost")
                         active &= ~lost
@@ -128,9 +134,10 @@ class ReferenceDecision(InvarianceController):
         if k > self.n:
             flags.append("more_active_than_dof")
         r = self._correct(u_nom, AI, bI, flags)
+        r = self._yield_prep(r, u_nom, AI, bI, kind[idx][nz], flags)
         if dt and r.u is not None and np.isfinite(r.u).all():
             # the rows left out because U_nom kept them: does the corrected input push one out?
-            out = ~active & (y + dt * (A @ r.u - b) > 0)
+            out = ~active & (ye + dt * (A @ r.u - b) > 0)
             if use is not None:
                 out &= use
             if has_prep and self.s.use_preparatory:
@@ -144,6 +151,7 @@ class ReferenceDecision(InvarianceController):
                 AI, bI = A[idx], b[idx] + c[idx]
                 keep = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))
                 r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
+                r2 = self._yield_prep(r2, u_nom, AI[keep], bI[keep], kind[idx][keep], flags)
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
