@@ -2,7 +2,7 @@
 Pinocchio's floor for the same quantities, at 1/10/50/100 control points; and the compile time
 per point count.
 
-    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--strict]
+    python benchmarks/bench_step.py [--points 1,10,50,100] [--rounds 15] [--batch 50] [--strict] [--cpu]
                                     [--compile | --compile-only]
 
 The code measured is the one imported: ``PYTHONPATH=<another checkout> python benchmarks/bench_step.py``
@@ -143,16 +143,6 @@ def pinocchio_floor(model, points, what):
     return {"J": j_only, "JdJ": j_jdot, "JdJM": j_jdot_minv}[what]
 
 
-def held_state_step(c, ob):
-    """One step of an invariance controller at the benchmark's fixed state. The state does not move, so
-    its sampled-data margin would read the held state as a residual (y - ŷ⁺ = -T ẏ(U) > 0 where the
-    correction lowers a row) and ask for more every step; the prediction is set to the measured y after
-    the step instead (ε = 0, computed: a row that follows its prediction, as in a moving loop)."""
-    r = c.step(Q, DQ, ob)
-    c._pred = r[1].y
-    return r
-
-
 def solver_of(result) -> tuple[str | None, tuple]:
     """(the solver a step reports, its flags): ``info.solver`` of a controller's (u, info), None for
     a step without one (the hierarchical controller, Pinocchio)."""
@@ -177,7 +167,7 @@ def cases(P):
                                ("inv-analytic", "analytic", False),
                                ("inv-osqp-df", "osqp", False)):
         c = invariance_controller(model, tp, solver, prep)
-        out[name] = ((lambda c=c: held_state_step(c, ob)), solver)
+        out[name] = ((lambda c=c: c.step(Q, DQ, ob)), solver)
     for case in ("rep", "kin", "dyn"):
         c = hierarchical_controller(model, lp, case)
         out[f"hier-{case}"] = ((lambda c=c: c.step(Q, DQ, obj_h, 0.0)), None)
@@ -218,16 +208,18 @@ def recheck(cs: dict, used: dict, timed) -> list[str]:
     return bad
 
 
-def interleaved(fns: dict, rounds: int, batch: int) -> dict:
-    """Median over rounds of the per-step time [µs] of each function, the functions timed in turn."""
+def interleaved(fns: dict, rounds: int, batch: int, cpu: bool = False) -> dict:
+    """Median over rounds of the per-step wall time [µs] of each function, the functions timed in turn
+    (``cpu``: the fastest round's CPU time of this process instead, less sensitive to a shared machine)."""
+    clock = time.process_time if cpu else time.perf_counter
     ts: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(rounds):
         for k, f in fns.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             for _ in range(batch):
                 f()
-            ts[k].append((time.perf_counter() - t0) / batch)
-    return {k: 1e6 * statistics.median(v) for k, v in ts.items()}
+            ts[k].append((clock() - t0) / batch)
+    return {k: 1e6 * (min(v) if cpu else statistics.median(v)) for k, v in ts.items()}
 
 
 def compile_child(P: int, which: str) -> None:
@@ -271,6 +263,7 @@ def main() -> None:
     ap.add_argument("--compile", action="store_true", help="also the compile times (fresh processes)")
     ap.add_argument("--compile-only", action="store_true", help="only the compile times")
     ap.add_argument("--strict", action="store_true", help="exit 1 if a case used another solver than its own")
+    ap.add_argument("--cpu", action="store_true", help="the fastest round's CPU time instead of the median wall time")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -280,7 +273,8 @@ def main() -> None:
     if args.compile_only:
         compile_times(points)
         return
-    print(f"one step [µs], medians of {args.rounds} interleaved rounds of {args.batch} steps; load "
+    what = "CPU time, fastest" if args.cpu else "medians"
+    print(f"one step [µs], {what} of {args.rounds} interleaved rounds of {args.batch} steps; load "
           f"{os.getloadavg()[0]:.2f} ({os.cpu_count()} cores); n/a: the case's step used another solver "
           "than the named one (not timed, see below)")
     head = None
@@ -289,7 +283,7 @@ def main() -> None:
     for P in points:
         cs = cases(P)
         fns, used = check_solvers(cs)
-        t = interleaved(fns, args.rounds, args.batch)
+        t = interleaved(fns, args.rounds, args.batch, args.cpu)
         for name in recheck(cs, used, list(fns)):
             t[name] = nan  # the solver changed during the timing: not a figure of the named solver
         if head is None:

@@ -34,7 +34,8 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    with ẏ ≤ 0 leaves), and never asks for more than the bounds give (a single row is always
    feasible; what is left over one step is the second-order term ½ T² ÿ, which does not
    accumulate because every step starts from the measured y). (dt None: c_i = 0.)
-   The sampled-data margin: that term is measured, not assumed. Each step keeps the prediction
+   The sampled-data margin (setting ``sampled_margin``, off by default: measured, README): that term
+   is measured, not assumed. Each step keeps the prediction
    ŷ_i⁺ = y_i + T ẏ_i(U) of its command U; at the next step ε_i = max(0, y_i - ŷ_i⁻) is the
    residual the held input left (½T²ÿ of the exact step, plus whatever the arm's tracking and the
    object did that the model did not say), and the activation of 2., the rates c_i and the re-check
@@ -76,10 +77,10 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    min ‖U - U_nom‖² s.t. A_I U ≤ b_I + c_I, lb ≤ U ≤ ub: analytic (5.2.16) when it applies and
    respects the bounds, else OSQP (persistent, warm-started) or Clarabel. A row left out of I
    (U_nom kept it) that the corrected input would push out (y_i + T ẏ_i(U) > 0) is added and the
-   QP solved once more (flag ``rows_added``). If the rows exclude each other and preparatory rows
-   are among them, the QP is solved once more without the preparatory rows (flag
-   ``prep_rows_yielded``; each repulsive row alone is feasible by the choice of c_j), and that input
-   is used if it solves: a repulsive row is never traded for h_p, not even through the relaxed QP.
+   QP solved once more (flag ``rows_added``). (Tried and removed: when the rows exclude each other,
+   solving once more without the preparatory rows instead of relaxing. It kept a repulsive row the
+   relaxed QP gave up in one safe start, but on the approach sweep it lost the preparatory action
+   where it mattered: 4 newly colliding whole-body scenarios of 614, 1 newly avoiding.)
 
 Joint limits (``limits=`` a :class:`~invariance.control.joint_box.JointLimits`, given by the experiment
 runner from the robot; setting ``joint_limits``, default on; U = q̈ with a finite box and ``dt`` only):
@@ -236,6 +237,11 @@ class InvarianceSettings:
     # False (the default): x to the objects' positions, the thesis's point objects. Measured on the
     # approach sweeps (README, issue 13's fifth round): no fewer collisions, more lost on the fresh seeds
     object_size: bool = False
+    # True: the sampled-data margin (module docstring, 3.: each row's measured residual of the last held
+    # command taken off the next step). False (the default): measured on the random safe starts and the
+    # approach sweep (README), it did not leave fewer starts out of the set (seed 7: 6 -> 5 of 1,000;
+    # seed 0: 1 -> 2 of 100, by 1.0e-3)
+    sampled_margin: bool = False
 
 
 @dataclass
@@ -708,8 +714,7 @@ class InvarianceController:
             AI, bI = AI[nz], bI[nz]
         if k > self.n:
             flags.append("more_active_than_dof")
-        r = self._yield_prep(self._correct(u_nom, AI, bI, flags), u_nom, AI, bI,
-                             (kind.take(idx) if k == nz.size else kind.take(idx)[nz]), flags)
+        r = self._correct(u_nom, AI, bI, flags)
         if dt and idx.size < len(y) and r.u is not None and np.isfinite(r.u).all():
             # the rows left out because U_nom kept them: does the corrected input push one out?
             out = ~active & (ye + dt * (A.dot(r.u) - b) > 0)
@@ -725,8 +730,7 @@ class InvarianceController:
                 idx = np.flatnonzero(active)
                 AI, bI = A[idx], b[idx] + c[idx]
                 keep = self._nonzero_rows(AI, bI)
-                r2 = self._yield_prep(self._correct(u_nom, AI[keep], bI[keep], flags), u_nom, AI[keep], bI[keep],
-                                      kind.take(idx)[keep], flags)
+                r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
@@ -734,7 +738,7 @@ class InvarianceController:
     def _predict(self, vals: ConstraintValues, u) -> None:
         """Keep ŷ⁺ = y + T ẏ(U) of this step's command (the sampled-data margin, module docstring 3.)."""
         dt = self.s.dt
-        if dt and len(vals.y) and u is not None:
+        if dt and self.s.sampled_margin and len(vals.y) and u is not None:
             with np.errstate(invalid="ignore", over="ignore"):
                 self._pred = vals.y + dt * (vals.A.dot(u) - vals.b)
         else:
@@ -752,22 +756,6 @@ class InvarianceController:
         if not count_nonzero(eps > 0.0):
             return y
         return y + np.maximum(eps, 0.0)
-
-    def _yield_prep(self, r: QPResult, u_nom, AI, bI, kinds, flags) -> QPResult:
-        """A relaxed QP (its rows exclude each other) with preparatory rows among them: the QP once more
-        without them (each repulsive row alone is feasible within the bounds by the choice of c_j), used
-        if it solves (flag ``prep_rows_yielded``): a repulsive row is never traded for h_p."""
-        if r.status != SolveStatus.RELAXED:
-            return r
-        soft = kinds == PREP
-        n_soft = count_nonzero(soft)
-        if not n_soft or n_soft == soft.size:
-            return r
-        r2 = self._correct(u_nom, AI[~soft], bI[~soft], [])
-        if r2.ok:
-            flags.append("prep_rows_yielded")
-            return r2
-        return r
 
     def _nonzero_rows(self, AI, bI) -> np.ndarray:
         """The rows U can influence: ‖A_i‖ > zero_row_tol (1 + |b_i + c_i|) (Fig. 1.2; ‖A_i‖ as np.linalg.norm)."""

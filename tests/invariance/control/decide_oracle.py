@@ -134,7 +134,6 @@ class ReferenceDecision(InvarianceController):
         if k > self.n:
             flags.append("more_active_than_dof")
         r = self._correct(u_nom, AI, bI, flags)
-        r = self._yield_prep(r, u_nom, AI, bI, kind[idx][nz], flags)
         if dt and r.u is not None and np.isfinite(r.u).all():
             # the rows left out because U_nom kept them: does the corrected input push one out?
             out = ~active & (ye + dt * (A @ r.u - b) > 0)
@@ -151,7 +150,6 @@ class ReferenceDecision(InvarianceController):
                 AI, bI = A[idx], b[idx] + c[idx]
                 keep = np.sqrt((AI * AI).sum(axis=1)) > self.s.zero_row_tol * (1.0 + np.abs(bI))
                 r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
-                r2 = self._yield_prep(r2, u_nom, AI[keep], bI[keep], kind[idx][keep], flags)
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time

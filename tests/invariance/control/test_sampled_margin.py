@@ -1,6 +1,5 @@
 """The sampled-data margin (a row's measured second-order residual, invariance_control module docstring
-3.) and the preparatory rows' giving way in an infeasible QP (5.): closed loops of synthetic rows
-whose exact held-input step is known."""
+3.): closed loops of synthetic rows whose exact held-input step is known."""
 import numpy as np
 
 from invariance.constraints.constraint_set import ConstraintValues
@@ -27,7 +26,7 @@ def _drift_loop(T, a, steps, margin=True):
     y⁺ = y + T(U - b) + ½ a T². The largest y over the loop, once the row is reached."""
     rows = Rows([-0.02], [[1.0, 0.0]], [0.0])
     ctl = InvarianceController(rows, lambda q, dq, t: np.zeros(2), InvarianceSettings(
-        dt=T, accel_lower=-50.0, accel_upper=50.0, use_preparatory=False))
+        dt=T, accel_lower=-50.0, accel_upper=50.0, use_preparatory=False, sampled_margin=True))
     y, worst = -0.02, -np.inf
     for k in range(steps):
         t = k * T
@@ -57,7 +56,7 @@ def test_margin_is_zero_when_the_row_follows_its_prediction():
     for margin in (True, False):
         rows = Rows([-0.01], [[1.0, 0.0]], [-5.0])  # ẏ = U + 5: drifting out at 5/s
         ctl = InvarianceController(rows, lambda q, dq, t: np.zeros(2), InvarianceSettings(
-            dt=T, accel_lower=-50.0, accel_upper=50.0, use_preparatory=False))
+            dt=T, accel_lower=-50.0, accel_upper=50.0, use_preparatory=False, sampled_margin=True))
         y, us = -0.01, []
         for _ in range(30):
             rows.y[:] = y
@@ -73,23 +72,10 @@ def test_margin_is_zero_when_the_row_follows_its_prediction():
     assert y <= 1e-12
 
 
-def test_preparatory_rows_give_way_when_the_qp_is_infeasible():
-    """A repulsive row (U_0 ≤ -1) and its considered preparatory row (U_0 ≥ 1) exclude each other:
-    the relaxed QP would split the violation (U_0 = 0, the repulsive row broken by 1); instead the QP
-    without the preparatory row is solved and used (flag prep_rows_yielded), U_0 = -1."""
-    rows = Rows([0.0, -0.5], [[1.0, 0.0], [-1.0, 0.0]], [-1.0, -1.0], kind=[0, 1], partner=[-1, 0])
-    ctl = InvarianceController(rows, lambda q, dq, t: np.array([1.0, 0.0]), InvarianceSettings(
-        dt=None, accel_lower=-5.0, accel_upper=5.0))
-    u, info = ctl.step(np.zeros(2), np.zeros(2))
-    assert "prep_rows_yielded" in info.flags and info.status == SolveStatus.SOLVED, info.flags
-    assert info.mode == Mode.CORRECTIVE and sorted(info.active.tolist()) == [0, 1]
-    np.testing.assert_allclose(u, [-1.0, 0.0], atol=1e-7)
-    # two repulsive rows exclude each other (U_0 ≤ -1 and U_0 ≥ 1): without the preparatory row the QP
-    # is still infeasible, so nothing gives way and the relaxed QP's input stays (no flag)
-    rows2 = Rows([0.0, 0.0, -0.5], [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]], [-1.0, -1.0, -1.0], kind=[0, 0, 1],
-                 partner=[-1, -1, 0])
-    ctl2 = InvarianceController(rows2, lambda q, dq, t: np.array([1.0, 0.0]), InvarianceSettings(
-        dt=None, accel_lower=-5.0, accel_upper=5.0))
-    u2, info2 = ctl2.step(np.zeros(2), np.zeros(2))
-    assert info2.status == SolveStatus.RELAXED and "prep_rows_yielded" not in info2.flags, info2.flags
-    assert "infeasible_relaxed" in info2.flags
+def test_margin_is_off_by_default():
+    """The default settings keep no prediction: the drift loop of the first test leaves ½aT² as before."""
+    rows = Rows([-0.02], [[1.0, 0.0]], [0.0])
+    ctl = InvarianceController(rows, lambda q, dq, t: np.zeros(2), InvarianceSettings(
+        dt=1e-3, accel_lower=-50.0, accel_upper=50.0, use_preparatory=False))
+    ctl.step(np.zeros(2), np.zeros(2))
+    assert ctl._pred is None and not InvarianceSettings().sampled_margin
