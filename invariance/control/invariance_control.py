@@ -322,7 +322,7 @@ class InvarianceController:
         self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
         self._box_centre(self.lb, self.ub)
-        self._prod: tuple | None = None  # (A, A lb, A ub) of this step (_box_products)
+        self._prod: tuple | None = None  # (A, A mid, |A| half) of this step (_box_products)
         self._recovering = np.zeros(evaluator.m, bool)  # preparatory rows in recovery (label hysteresis)
         self.prep_horizon = prep_horizon(self.s, self.lb, self.ub)
         self._takeover = np.zeros(evaluator.m, bool)  # preparatory rows taken over early (latch, module docstring)

@@ -10,8 +10,9 @@
     only ``update`` (q, Ax, l, u) and a warm-started ``solve`` (unused rows are [-inf, inf] with
     zero coefficients, so the sparsity pattern never changes).
   - :class:`DaqpCorrection`: DAQP (a dual active-set solver for small dense QPs, the one pink
-    uses): the exact solution of (5.2.15) in one call (no ADMM iterations, no factorization to
-    update), about 7 µs for 6 joints and a few rows against OSQP's 30 µs of update + solve.
+    uses): the exact solution of (5.2.15) in one call (an active set, not ADMM iterations; nothing kept
+    between steps), 9-10 µs of CPU per solve on the corrective QPs of closed-loop runs against OSQP's 19-44 µs
+    of update + solve (benchmarks/bench_qp_solvers.py).
   - :class:`ClarabelCorrection`: Clarabel (interior point, no warm start), one solver per number
     of rows built once and then only given new data (``DefaultSolver.update``).
   - :class:`QpsolversCorrection`: any solver through qpsolvers' ``solve_qp`` (slow: it rebuilds
