@@ -149,7 +149,6 @@ import logging
 import time
 from dataclasses import dataclass
 from enum import Enum
-from math import isfinite
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
@@ -177,6 +176,7 @@ from invariance.control.qp import (
     socp_analytic,
 )
 from invariance.errors import SolverError
+from invariance.finite import all_finite
 from invariance.objects import ObjectState
 
 if TYPE_CHECKING:  # coal is imported only for whole-body controllers
@@ -479,13 +479,13 @@ class InvarianceController:
                                      detail=type(exc).__name__)
         t1 = time.perf_counter()
         u_nom = np.asarray(self.nominal(q, dq, t), float)
-        if u_nom.shape != (self.n,) or not (isfinite(sum(u_nom.tolist())) or np.isfinite(u_nom).all()):
+        if u_nom.shape != (self.n,) or not all_finite(u_nom):
             flags.append("nominal_nonfinite")
             u_nom = self._brake(dq)
         u, mode, solver, r_status, active, prow, tsol = self._decide(vals, u_nom, q, dq, objects, flags)
         if mode != Mode.EMERGENCY:
             self._last_geometry = (vals.motion, tuple(objects) if objects else ())
-        if u is None or not (isfinite(sum(u.tolist())) or np.isfinite(u).all()):
+        if u is None or not all_finite(u):
             flags.append("fallback_brake")
             u, mode = self._brake(dq), Mode.FALLBACK
         status, detail = r_status if isinstance(r_status, tuple) else (r_status, "")
@@ -608,7 +608,7 @@ class InvarianceController:
         # a finite sum means every ẏ and y is finite (a finite ẏ: a finite row of A and a finite b;
         # inf·x and nan propagate); only otherwise (a non-finite entry or an overflow) the rows are
         # checked one by one
-        if isfinite(sum(ydot.tolist()) + sum(y.tolist())) or (np.isfinite(ydot).all() and np.isfinite(y).all()):
+        if all_finite(ydot, y):
             use = None
         else:
             use = np.isfinite(y) & np.all(np.isfinite(A), axis=1) & np.isfinite(b)
@@ -751,7 +751,7 @@ class InvarianceController:
         if pred is None or pred.shape != y.shape:
             return y
         eps = y - pred
-        if not isfinite(sum(eps.tolist())):
+        if not all_finite(eps):
             eps = np.where(np.isfinite(eps), eps, 0.0)
         if not count_nonzero(eps > 0.0):
             return y
@@ -824,7 +824,7 @@ class InvarianceController:
             prod = self._box_products(A, use)
             if prod is not None:
                 lo = prod[1] - prod[2] - b
-                if not isfinite(sum(lo.tolist())):  # an overflow (finite rows and bounds otherwise)
+                if not all_finite(lo):  # an overflow (finite rows and bounds otherwise)
                     lo = np.where(np.isfinite(lo), lo, -np.inf)
             else:
                 with np.errstate(invalid="ignore", over="ignore"):

@@ -36,7 +36,6 @@ The input contract of ``step``, checked once at its boundary by the project's co
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 from typing import Mapping, Protocol, Sequence, Union, runtime_checkable
@@ -44,6 +43,7 @@ from typing import Mapping, Protocol, Sequence, Union, runtime_checkable
 import numpy as np
 
 from invariance.errors import InputShapeError
+from invariance.finite import all_finite
 from invariance.objects import ObjectState
 
 Signal = Union[float, np.ndarray]  # a number, or one per control point
@@ -127,17 +127,15 @@ def nonfinite_inputs(q: np.ndarray, dq: np.ndarray, objects: Sequence[ObjectStat
 
     One sum per step decides the common case (NaN and ±inf propagate through it, inf - inf is
     NaN); only if it is not finite (or overflows) are the entries checked one array at a time."""
-    isfinite = math.isfinite
     out: tuple[str, ...] = ()
-    if not isfinite(sum(q.tolist()) + sum(dq.tolist())):
+    if not all_finite(q, dq):
         if not np.isfinite(q).all():
             out += ("nonfinite_q",)
         if not np.isfinite(dq).all():
             out += ("nonfinite_dq",)
     for o in objects or ():
         p, v, a = o.position, o.velocity, o.acceleration
-        if not isfinite(sum(p.tolist()) + sum(v.tolist()) + sum(a.tolist())) and not (
-                np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(a).all()):
+        if not all_finite(p, v, a):
             out += ("nonfinite_object",)
             break
     return out

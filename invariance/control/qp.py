@@ -33,13 +33,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from enum import Enum
-from math import isfinite
 from typing import Any, Callable
 
 import numpy as np
 import scipy.sparse as sp
 
 from invariance.errors import SolverError
+from invariance.finite import all_finite
 
 
 class SolveStatus(str, Enum):
@@ -73,7 +73,7 @@ class QPResult:
         """True when the status is SOLVED and U is finite (one sum decides; NaN and ±inf propagate)."""
         u = self.u
         return self.status == SolveStatus.SOLVED and u is not None and (
-            isfinite(sum(u.tolist())) or bool(np.isfinite(u).all()))
+            all_finite(u))
 
     @property
     def label(self) -> str:
@@ -301,8 +301,7 @@ class DaqpCorrection:
         # DAQP takes a NaN row as never violated (every comparison false): non-finite data is refused
         # here (b may be +inf: no row; one sum decides the common case)
         sb = sum(b.tolist()) if type(b) is np.ndarray else float(np.sum(b))
-        if not (isfinite(sum(A.ravel().tolist()) + sum(u_nom.tolist()))
-                or (np.isfinite(A).all() and np.isfinite(u_nom).all())) or (sb != sb and np.isnan(b).any()):
+        if not all_finite(A, u_nom) or (sb != sb and np.isnan(b).any()):
             return QPResult(None, SolveStatus.ERROR, self.name, time.perf_counter() - t0, detail="nonfinite_data")
         np.minimum(b, _DAQP_INF, out=self._bu[n:])
         f = -u_nom if self._w is None else -self._w * u_nom
@@ -317,7 +316,7 @@ class DaqpCorrection:
         st = _DAQP_STATUS.get(flag, SolveStatus.OTHER)
         if st != SolveStatus.SOLVED:
             x = None
-        elif not (isfinite(sum(x.tolist())) or np.isfinite(x).all()):
+        elif not all_finite(x):
             x, st = None, SolveStatus.OTHER
         return QPResult(x, st, self.name, time.perf_counter() - t0, info["iterations"],
                         detail=f"daqp_exitflag_{flag}" if st == SolveStatus.OTHER else "")

@@ -5,10 +5,11 @@ manipulability matrices (:mod:`invariance.measures.manipulability`,
 through :func:`numpy.linalg.eigh` itself (its values, its errors)."""
 from __future__ import annotations
 
-from math import isfinite
 from typing import Any, Callable
 
 import numpy as np
+
+from invariance.finite import all_finite
 
 _EIGH: Callable[..., Any] | None
 try:  # numpy's eigh gufunc (lower triangle, ascending), as numpy.linalg.eigh calls it
@@ -21,11 +22,10 @@ except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
 
 def eigh_into(A: np.ndarray, lam: np.ndarray, U: np.ndarray) -> None:
     """lam, U = numpy.linalg.eigh(A) (ascending, lower triangle), written into the given float64 arrays.
-    (Finiteness is one Python sum of the entries: NaN and ±inf propagate; an overflow of the sum
-    only sends a finite A the slow way.)"""
-    if _EIGH is not None and isfinite(sum(A.ravel().tolist())):
+    (Finiteness: :func:`~invariance.finite.all_finite`.)"""
+    if _EIGH is not None and all_finite(A):
         _EIGH(A, signature="d->dd", out=(lam, U))
-        if isfinite(sum(lam.ravel().tolist())):
+        if all_finite(lam):
             return
     lam[...], U[...] = np.linalg.eigh(A)
 
