@@ -6,7 +6,8 @@ output, generates its C code, and compiles it with the system C compiler into
 generated source, so a constraint set compiled once is loaded in milliseconds afterwards. The
 shared object is called through ctypes on preallocated numpy buffers (no CasADi call overhead).
 If no compiler is found or compilation fails, the interpreted CasADi Function is used and a
-warning is logged. Nothing is written inside the repository.
+warning is logged. Nothing is written inside the repository. :func:`compile_source` puts a
+hand-written C source (the invariance controller's compiled decision) through the same cache.
 
 The cache, per kernel ``key`` (the first 24 hex digits of the SHA-256 of the generated C source,
 the compiler flags and :data:`CACHE_FORMAT`):
@@ -148,30 +149,50 @@ def _build_library(fs, names, cc: str | None):
             z = ca.MX.sym("z", f.nnz_in(0))
             cg.add(ca.Function(cname, [z], [f(z)]))  # fixed C symbols: the hash sees the graphs only
         src_path = cg.generate(tmp + os.sep)
-        src = Path(src_path).read_text()
-        key = hashlib.sha256((src + " ".join(CFLAGS) + " format " + CACHE_FORMAT).encode()).hexdigest()[:24]
-        d = cache_dir()
-        so = d / f"inv_{key}.so"
-        if _check_library(so) is None:  # the steady state: no lock, the file read once per process
+        return _cached_library(src_path, cc, ", ".join(f"{f.nnz_in(0)} -> {f.nnz_out(0)}" for f in fs))
+
+
+def _cached_library(src_path: str, cc: str, what: str) -> tuple[Path, str]:
+    """The cached shared object of the C source at ``src_path``, compiled unless a valid copy is
+    there: (path, key). ``what`` names it in the log. The one cache of the module docstring."""
+    src = Path(src_path).read_text()
+    key = hashlib.sha256((src + " ".join(CFLAGS) + " format " + CACHE_FORMAT).encode()).hexdigest()[:24]
+    d = cache_dir()
+    so = d / f"inv_{key}.so"
+    if _check_library(so) is None:  # the steady state: no lock, the file read once per process
+        return so, key
+    with cache_lock(d / f"inv_{key}.lock") as locked:
+        problem = _check_library(so)  # another process may have built it while we waited
+        if problem is None:
             return so, key
-        with cache_lock(d / f"inv_{key}.lock") as locked:
-            problem = _check_library(so)  # another process may have built it while we waited
-            if problem is None:
-                return so, key
-            for stale in stale_temp_files(so) if locked else ():  # left by a process that died building
-                with contextlib.suppress(OSError):
-                    stale.unlink()
-            try:
-                _compile_into(so, cc, src_path)
-            except (CompileError, OSError) as exc:
-                if problem != "missing":
-                    raise CompileError(f"cached kernel {so} rejected ({problem}) and rebuilding it failed: "
-                                       f"{exc}") from exc
-                raise
+        for stale in stale_temp_files(so) if locked else ():  # left by a process that died building
+            with contextlib.suppress(OSError):
+                stale.unlink()
+        try:
+            _compile_into(so, cc, src_path)
+        except (CompileError, OSError) as exc:
             if problem != "missing":
-                log.warning("invariance: cached kernel %s rejected (%s); rebuilt it", so, problem)
-            log.info("invariance: compiled %s (%s)", so, ", ".join(f"{f.nnz_in(0)} -> {f.nnz_out(0)}" for f in fs))
+                raise CompileError(f"cached kernel {so} rejected ({problem}) and rebuilding it failed: "
+                                   f"{exc}") from exc
+            raise
+        if problem != "missing":
+            log.warning("invariance: cached kernel %s rejected (%s); rebuilt it", so, problem)
+        log.info("invariance: compiled %s (%s)", so, what)
     return so, key
+
+
+def compile_source(source: str, name: str, compiler: str | None = None) -> ctypes.CDLL:
+    """A hand-written C source (``name`` for the log and the file name) compiled into the same cache
+    as the generated kernels (module docstring) and loaded; :class:`~invariance.errors.CompileError`
+    without a compiler or if it fails."""
+    cc = compiler or find_compiler()
+    if cc is None:
+        raise CompileError("no C compiler found (set CC or install gcc)")
+    with tempfile.TemporaryDirectory() as tmp:
+        src_path = os.path.join(tmp, f"{name}.c")
+        Path(src_path).write_text(source)
+        so, _ = _cached_library(src_path, cc, name)
+    return _load_library(so)
 
 
 def segments(sizes: Iterable[tuple[Hashable, int]]) -> dict[Any, tuple[int, int]]:
@@ -294,6 +315,12 @@ class CompiledFunction:
             raise ConfigurationError(f"input segments of {self.f.name()}: {total} entries in all, its input "
                                      f"has {self.n_in}")
         return split(self._in, sizes)
+
+    @property
+    def output_buffer(self) -> np.ndarray:
+        """The (reused) output buffer :meth:`call_buffer` fills: the last evaluation's values, in place
+        until the next call (a compiled consumer reads them there without a copy)."""
+        return self._out
 
     def call_buffer(self) -> np.ndarray:
         """Evaluate at :attr:`input_buffer`; returns the (reused) output buffer."""

@@ -346,6 +346,16 @@ class ConstraintEvaluator:
         if self._kernel is not None:
             self._kernel.local[...] = local
 
+    def kernel_buffers(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(output, object positions) of the compiled kernel's own buffers, None on the "pairs" path.
+        The output vector holds the last :meth:`evaluate`'s rows [y | A | b] (m, n + 2) row-major from
+        its start and the points' positions (P, 3) from m (n + 3); the object positions (K, 3) are the
+        ones that evaluation used. Both are overwritten in place by the next evaluation: a consumer
+        (the compiled decision, :mod:`invariance.control.decision_kernel`) copies them right after it."""
+        if self._kernel is None:
+            return None
+        return self._kernel.compiled.output_buffer, self._kernel.xo
+
     def evaluate(self, q, dq, objects: Sequence[ObjectState] | None = None,
                  input: str = "acceleration", clearance=None) -> ConstraintValues:
         """y, A, b of all rows at (q, q̇) for U = q̈ (5.1.10) or U = τ (5.1.9).

@@ -82,6 +82,15 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    relaxed QP gave up in one safe start, but on the approach sweep it lost the preparatory action
    where it mattered: 4 newly colliding whole-body scenarios of 614, 1 newly avoiding.)
 
+Compiled decision (setting ``compiled_decision``, default on): steps 2.-5. up to the QP's rows run as
+one C call (:mod:`invariance.control.decision_kernel`) on the rows the constraint kernel just wrote,
+the QP chain and the re-check of 5. after it; a state it does not decide (a non-finite row, an object
+at a control point, a considered preparatory row with y_p > 0, whose rate needs the SOCP) is handed
+to the numpy decision below before any latch changes, and so is every step with U = τ, without a
+C compiler or on the "pairs" evaluation. The numpy decision is the reference: the tests step both in
+lockstep against an oracle (the same modes, flags, rows and latches; U within 1e-9 of |U|, the sums
+being C's instead of BLAS's).
+
 Joint limits (``limits=`` a :class:`~invariance.control.joint_box.JointLimits`, given by the experiment
 runner from the robot; setting ``joint_limits``, default on; U = q̈ with a finite box and ``dt`` only):
 before 2., the box lb ≤ U ≤ ub of every step above (the rates c_i, the SOCP, the QP, the clip) is
@@ -161,6 +170,7 @@ except ImportError:  # pragma: no cover - numpy 1.x
 from invariance.constraints.clearance import object_radii
 from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
 from invariance.constraints.design import ConstraintKind
+from invariance.control.decision_kernel import DELEGATE, NOMINAL, UNCONTROLLABLE
 from invariance.control.joint_box import JointLimitBox, JointLimits
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
 from invariance.control.qp import (
@@ -184,6 +194,8 @@ if TYPE_CHECKING:  # coal is imported only for whole-body controllers
 
 log = logging.getLogger(__name__)
 CART, PREP = int(ConstraintKind.CARTESIAN), int(ConstraintKind.PREPARATORY)
+_NO_ROWS = np.zeros(0, np.intp)  # the active rows of a nominal step (shared, read-only)
+_NO_ROWS.flags.writeable = False
 
 
 class Mode(str, Enum):
@@ -242,6 +254,10 @@ class InvarianceSettings:
     # approach sweep (README), it did not leave fewer starts out of the set (seed 7: 6 -> 5 of 1,000;
     # seed 0: 1 -> 2 of 100, by 1.0e-3)
     sampled_margin: bool = False
+    # True: steps 2.-5. up to the QP in one compiled call (invariance.control.decision_kernel) for the common
+    # states (rows finite, no object at a point, no preparatory row violated); the numpy decision for the
+    # rest, for U = τ, without a compiler or a compiled constraint kernel. False: always the numpy decision
+    compiled_decision: bool = True
 
 
 @dataclass
@@ -369,6 +385,25 @@ class InvarianceController:
             from invariance.control.whole_body_invariance import WitnessPlacement
 
             self._placement = WitnessPlacement(body, evaluator, self._n_objects or 1)
+        self._dk = self._decision_kernel()  # the compiled decision (None: the numpy decision)
+
+    def _decision_kernel(self):
+        """The compiled decision (:mod:`invariance.control.decision_kernel`) if the settings ask for it
+        and it can be built for this evaluator, else None (the numpy decision, :meth:`_decide`)."""
+        s = self.s
+        if not s.compiled_decision or s.input != "acceleration" or not hasattr(self.ev, "kernel_buffers"):
+            return None
+        from invariance.control.decision_kernel import DecisionKernel
+
+        try:
+            return DecisionKernel(self.ev, dt=s.dt, prep_horizon=self.prep_horizon, prep_tol=s.prep_violation_tol,
+                                  zero_tol=s.zero_row_tol, contact_distance=CONTACT_DISTANCE,
+                                  use_preparatory=s.use_preparatory, sampled_margin=s.sampled_margin,
+                                  bounded=self._bounded, takeover=self._takeover, recovering=self._recovering,
+                                  lb=self.lb, ub=self.ub)
+        except Exception as exc:  # noqa: BLE001 - no compiler, no kernel: the numpy decision, same results
+            log.info("invariance: numpy decision (%s)", exc)
+            return None
 
     # ------------------------------------------------------------------ helpers
     def _set_box(self, lb, ub) -> None:
@@ -379,6 +414,8 @@ class InvarianceController:
         solvers = (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box)
         for solver in {id(x): x for x in solvers if x is not None}.values():  # _qp is often _osqp
             solver.set_bounds(lb, ub)
+        if self._dk is not None:
+            self._dk.set_box(lb, ub)
 
     def _box_centre(self, lb, ub) -> None:
         """The box's centre and half-widths (:meth:`_box_products`; NaN where a bound is infinite, unused then)."""
@@ -470,6 +507,8 @@ class InvarianceController:
                 self._placement.place(q, objects)
             ro = self._clearance(objects)  # passed only when there is one (evaluators without it keep working)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
+            if self._dk is not None and vals.input == "acceleration":
+                self._dk.take()  # the rows for the compiled decision, before the nominal controller runs
         except Exception as exc:  # noqa: BLE001 - never raise in the loop
             log.warning("constraint evaluation failed: %s", exc)
             self._pred = None
@@ -482,7 +521,8 @@ class InvarianceController:
         if u_nom.shape != (self.n,) or not all_finite(u_nom):
             flags.append("nominal_nonfinite")
             u_nom = self._brake(dq)
-        u, mode, solver, r_status, active, prow, tsol = self._decide(vals, u_nom, q, dq, objects, flags)
+        decide = self._decide if self._dk is None or vals.input != "acceleration" else self._decide_compiled
+        u, mode, solver, r_status, active, prow, tsol = decide(vals, u_nom, q, dq, objects, flags)
         if mode != Mode.EMERGENCY:
             self._last_geometry = (vals.motion, tuple(objects) if objects else ())
         if u is None or not all_finite(u):
@@ -591,6 +631,32 @@ class InvarianceController:
         flags.append("contact_direction_singular")
         return (self._brake(dq), Mode.EMERGENCY, "emergency", (SolveStatus.DEGENERATE, "object_at_point"), active,
                 -1, 0.0)
+
+    def _decide_compiled(self, vals: ConstraintValues, u_nom, q, dq, objects, flags):
+        """:meth:`_decide` through the compiled decision (:mod:`invariance.control.decision_kernel`): its
+        rows go to the QP chain of :meth:`_correct`; a state it does not decide goes to :meth:`_decide`."""
+        dk = self._dk
+        code = dk.decide(u_nom, len(objects) if objects else 0, self._pred)
+        if code == DELEGATE:
+            return self._decide(vals, u_nom, q, dq, objects, flags)
+        if dk.flag_bits:
+            flags.extend(dk.flags())
+        if code == NOMINAL:
+            return dk.u.copy(), Mode.NOMINAL, "none", SolveStatus.SOLVED, _NO_ROWS, -1, 0.0
+        idx = dk.idx[:dk.n_idx].copy()
+        if code == UNCONTROLLABLE:
+            return dk.u.copy(), Mode.CORRECTIVE, "none", SolveStatus.UNCONTROLLABLE, idx, -1, 0.0
+        k = dk.k
+        r = self._correct(u_nom, dk.AI[:k], dk.bI[:k], flags)
+        if r.u is not None and all_finite(r.u):
+            k2 = dk.recheck(r.u)  # the rows left out that the corrected input would push out
+            if k2 >= 0:
+                flags.append("rows_added")
+                idx = dk.idx[:dk.n_idx].copy()
+                r2 = self._correct(u_nom, dk.AI[:k2], dk.bI[:k2], flags)
+                if r2.u is not None and all_finite(r2.u):
+                    r = r2
+        return r.u, Mode.CORRECTIVE, r.solver, (r.status, r.detail), idx, -1, r.solve_time
 
     def _decide(self, vals: ConstraintValues, u_nom, q, dq, objects, flags):
         """Steps 2.-5. of the module docstring: (U, mode, solver, status, active rows, prep row, solve time).

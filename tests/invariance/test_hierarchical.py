@@ -76,7 +76,9 @@ def test_singular_direction_activates_the_preparatory_layer_and_projection_is_sa
     u3 = u3 if u3 @ [1, 0, 1] > 0 else -u3
     obj = _cp5(indy, Q0) + 0.2 * u3  # on the singular direction of cp5: μ = 0
     qdot, info = c.step(Q0, np.zeros(6), [ObjectState(obj)], 0.0)
-    assert info.mu[1] < 1e-6 and info.omega2 == 1.0
+    # μ is 0 up to rounding (√ of a rounded quadratic form: ~1e-9 with this machine's LAPACK and BLAS),
+    # so ω2 = 1 - μ/μ_th (4.4.56) is 1 to the same accuracy, not necessarily bit-exactly
+    assert info.mu[1] < 1e-6 and info.omega2 == pytest.approx(1.0, abs=1e-6 / 0.3)
     # the preparatory input does not increase the danger: the command has q̇_rᵀ q̇ >= 0
     rep = _controller(indy, potential=None)
     qdot_r, _ = rep.step(Q0, np.zeros(6), [ObjectState(obj)], 0.0)

@@ -5,7 +5,7 @@ exit (the controller's reference decision before issue 15's review merged its fa
 paths into one; kept here, with the preparatory takeover added to its step 2. since, as the independent
 implementation the lockstep tests of test_decide_fast.py compare the controller with, bit for bit).
 ``use_reference`` also makes the controller check the one-row analytic solution's multiplier by
-least squares."""
+least squares. It never takes the compiled decision (invariance.control.decision_kernel): ``_dk`` is None."""
 import numpy as np
 
 from invariance.constraints.constraint_set import ConstraintValues
@@ -19,6 +19,7 @@ class ReferenceDecision(InvarianceController):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.use_reference = True
+        self._dk = None  # always this _decide, never the compiled decision
 
     def _decide(self, vals: ConstraintValues, u_nom, q, dq, objects, flags):
         """The decision of InvarianceController._decide as it was written first, in plain numpy, one

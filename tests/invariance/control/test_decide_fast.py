@@ -1,8 +1,11 @@
-"""The invariance controller's decision (``_decide``, with its early exits) against the plain numpy
-oracle (decide_oracle.ReferenceDecision: the reference decision it replaced, one array operation per
-step): two controllers stepped in lockstep on the same states give bit-identical inputs and the same
-info fields, in the nominal (no row active), corrective, dangerous-initial-state and bounded cases;
-and the one-row multiplier check of the analytic solution agrees with the least-squares one."""
+"""The invariance controller's decision (``_decide``, with its early exits, and the compiled decision
+of invariance.control.decision_kernel, which hands the states it does not decide to ``_decide``)
+against the plain numpy oracle (decide_oracle.ReferenceDecision: the reference decision it replaced,
+one array operation per step): two controllers stepped in lockstep on the same states give
+bit-identical inputs (the compiled decision: within 1e-9, see assert_same_input) and the same info
+fields, in the nominal (no row active), corrective,
+dangerous-initial-state and bounded cases; and the one-row multiplier check of the analytic solution
+agrees with the least-squares one."""
 import numpy as np
 import pytest
 
@@ -30,12 +33,43 @@ def _evaluator(name, prep, points=1):
     return cs.build()
 
 
-def _lockstep(name, q0, x0, v, steps, settings, prep=True, points=1):
-    """Steps a fast and a reference controller on the same states; returns the modes seen."""
+def assert_same_input(u, u_ref, exact, where, tol=1e-9):
+    """Bit-identical (the numpy decision), or within ``tol`` of the larger entry (the compiled decision:
+    its sums, A U_nom and A mid ∓ |A| half, run in C's order, not BLAS's, so the QP's data differ by a
+    few ulp, and an iterative solver's answer (OSQP's, Clarabel's) by up to ~1e-11 of |U|)."""
+    if exact:
+        assert np.array_equal(u, u_ref), (where, u, u_ref)
+    else:
+        scale = max(1.0, float(np.abs(u_ref).max(initial=0.0)))
+        assert np.abs(u - u_ref).max(initial=0.0) <= tol * scale, (where, u - u_ref)
+
+
+def counting(ctrl):
+    """Counts the compiled decision's codes (decision_kernel: DELEGATE -1, NOMINAL 0, QP 1, ...) of ``ctrl``."""
+    from collections import Counter
+
+    codes: Counter = Counter()
+    dk = ctrl._dk
+    assert dk is not None, "no compiled decision"
+    decide = dk.decide
+
+    def wrapped(*args):
+        code = decide(*args)
+        codes[code] += 1
+        return code
+
+    dk.decide = wrapped
+    return codes
+
+
+def _lockstep(name, q0, x0, v, steps, settings, prep=True, points=1, compiled=False):
+    """Steps a fast (``compiled``: the compiled decision) and a reference controller on the same
+    states; returns the modes seen and the compiled decision's codes (None if not compiled)."""
     robot, _ = robot_model(name)
     ev = _evaluator(name, prep, points)
     nominal = PDNominal(q0, 4.0, 4.0)
-    fast = InvarianceController(ev, nominal, InvarianceSettings(**settings))
+    fast = InvarianceController(ev, nominal, InvarianceSettings(**settings, compiled_decision=compiled))
+    codes = counting(fast) if compiled else None
     ref = ReferenceDecision(ev, nominal, InvarianceSettings(**settings))
     q, dq = q0.copy(), np.zeros(len(q0))
     modes = set()
@@ -44,7 +78,7 @@ def _lockstep(name, q0, x0, v, steps, settings, prep=True, points=1):
         obj = ObjectState.many(np.atleast_2d(x0 + v * t), np.atleast_2d(v))
         u, a = fast.step(q, dq, obj, t)
         u_ref, b = ref.step(q, dq, obj, t)
-        assert np.array_equal(u, u_ref), (k, u, u_ref)
+        assert_same_input(u, u_ref, not compiled, k)
         for f in FIELDS:
             assert getattr(a, f) == getattr(b, f), (k, f, getattr(a, f), getattr(b, f))
         assert np.array_equal(a.active, b.active) and a.active.dtype == b.active.dtype, k
@@ -52,7 +86,7 @@ def _lockstep(name, q0, x0, v, steps, settings, prep=True, points=1):
         assert np.array_equal(fast._recovering, ref._recovering), k
         modes.add(a.mode)
         q, dq = zoh_step(q, dq, u, 1e-3)
-    return modes
+    return modes, codes
 
 
 @pytest.mark.parametrize("settings", [
@@ -61,28 +95,36 @@ def _lockstep(name, q0, x0, v, steps, settings, prep=True, points=1):
     {"solver": "osqp", "use_preparatory": False, "accel_lower": -40.0, "accel_upper": 40.0},
     {"solver": "analytic", "dt": None},
 ])
-def test_fast_decision_equals_reference_dangerous_start(settings):
+@pytest.mark.parametrize("compiled", [False, True])
+def test_fast_decision_equals_reference_dangerous_start(settings, compiled):
     """The stretched planar arm, object along the singular direction: nominal, then recovery (the
     preparatory row's hysteresis) and corrective steps, each bit-identical to the reference."""
     robot, _ = robot_model("planar2")
     q0, d = np.zeros(2), np.array([1.0, 0.0, 0.0])
     x0 = robot.tool_pose(q0)[:3, 3] + 0.8 * d
-    modes = _lockstep("planar2", q0, x0, -0.5 * d, 1200, settings)
+    modes, codes = _lockstep("planar2", q0, x0, -0.5 * d, 1200, settings, compiled=compiled)
     other = Mode.DANGEROUS_INITIAL if settings.get("use_preparatory", True) else Mode.CORRECTIVE
     assert {Mode.NOMINAL, other} <= modes, modes
+    if compiled:  # the compiled decision decided the nominal steps; the recovery (SOCP) went to _decide
+        assert codes[0] > 0, codes
+        assert (codes[-1] > 0) == (other == Mode.DANGEROUS_INITIAL), codes
 
 
-@pytest.mark.parametrize("solver", ["osqp", "analytic"])
-def test_fast_decision_equals_reference_safe_start(solver):
+@pytest.mark.parametrize("solver", ["osqp", "analytic", "daqp"])
+@pytest.mark.parametrize("compiled", [False, True])
+def test_fast_decision_equals_reference_safe_start(solver, compiled):
     """A bent Indy7, two points, the object approaching from a direction the arm can move in
     (nominal, then corrective with one and two active rows)."""
     robot, _ = robot_model("indy7")
     q0, d = np.array([0.0, -0.5, 1.2, 0.0, 0.8, 0.0]), np.array([1.0, 0.2, -0.3])
     d = d / np.linalg.norm(d)
     x0 = robot.tool_pose(q0)[:3, 3] + 0.5 * d
-    modes = _lockstep("indy7", q0, x0, -0.5 * d, 700, {"solver": solver, "accel_lower": -50.0,
-                                                        "accel_upper": 50.0}, prep=True, points=2)
+    modes, codes = _lockstep("indy7", q0, x0, -0.5 * d, 700, {"solver": solver, "accel_lower": -50.0,
+                                                        "accel_upper": 50.0}, prep=True, points=2,
+                      compiled=compiled)
     assert {Mode.NOMINAL, Mode.CORRECTIVE} <= modes, modes
+    if compiled:  # the nominal and corrective steps decided compiled (those with h_p > 0 by _decide: the SOCP)
+        assert codes[0] > 0 and codes[1] > 0, codes
 
 
 def test_no_active_row_returns_the_clipped_nominal_like_the_reference():
@@ -91,16 +133,17 @@ def test_no_active_row_returns_the_clipped_nominal_like_the_reference():
     _, model = robot_model("indy7")
     ev = _evaluator("indy7", True, 3)
     rng = np.random.default_rng(4)
-    for bound in (None, 0.5):
+    for bound, compiled in ((None, False), (0.5, False), (None, True), (0.5, True)):
         s = InvarianceSettings(accel_lower=None if bound is None else -bound,
-                               accel_upper=None if bound is None else bound)
+                               accel_upper=None if bound is None else bound, compiled_decision=compiled)
         fast = InvarianceController(ev, lambda q, dq, t: -20.0 * dq, s)
+        assert (fast._dk is not None) == compiled
         ref = ReferenceDecision(ev, lambda q, dq, t: -20.0 * dq, s)
         for _ in range(20):
             q, dq = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
             obj = ObjectState.many(np.array([[5.0, 5.0, 5.0]]), np.zeros((1, 3)))
             (u, a), (u_ref, b) = fast.step(q, dq, obj), ref.step(q, dq, obj)
-            assert a.mode == Mode.NOMINAL and np.array_equal(u, u_ref)
+            assert a.mode == Mode.NOMINAL and np.array_equal(u, u_ref)  # the same clip, no sums
             assert [getattr(a, f) for f in FIELDS] == [getattr(b, f) for f in FIELDS]
             assert a.active.size == 0 and a.active.dtype == b.active.dtype
             if bound is not None:
