@@ -310,6 +310,8 @@ class InvarianceSettingsSpec(_Open):
     zero_row_tol: Annotated[Finite, Ge(0), Le(1.0)] = 1e-9
     brake_gain: Gain = 10.0
     input: Literal["acceleration", "torque"] = "acceleration"
+    sampled_margin: StrictBool = False
+    compiled_decision: StrictBool = True
 
     @model_validator(mode="after")
     def _known(self):

@@ -33,6 +33,8 @@ INVARIANCE = find_config("experiments", "indy7_invariance_safe")
      "field 'controller_defaults.invariance.controller.socp_radius': controllers[0] (repulsive only): key "
      "'invariance.controller.socp_radius': Input should be greater than 0"),
     (INVARIANCE, "controllers.1.invariance.controller.use_preparatory=1", "Input should be a valid boolean"),
+    (INVARIANCE, "controllers.1.invariance.controller.compiled_decision=2", "Input should be a valid boolean"),
+    (INVARIANCE, "controllers.1.invariance.controller.sampled_margin=1", "Input should be a valid boolean"),
     (SINGULAR, "dt=1e-9", "--set dt=1e-9: field 'dt': Input should be greater than or equal to 0.00001"),
     (SINGULAR, "dt=0.5", "--set dt=0.5: field 'dt': Input should be less than or equal to 0.1"),
     (SINGULAR, "duration=1e9", "--set duration=1e9: field 'duration': Input should be less than or equal to 3600"),
