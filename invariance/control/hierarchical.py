@@ -77,6 +77,7 @@ from invariance.control.protocol import (
     nonfinite_inputs,
 )
 from invariance.errors import ConfigurationError
+from invariance.finite import all_finite
 from invariance.measures.control_points import ControlPoint, ControlPointSet
 from invariance.measures.manipulability import compiled_matrices, manipulability
 from invariance.measures.potentials import potential as get_potential
@@ -219,7 +220,7 @@ class HierarchicalController:
         if obj.size == 0:
             qdot_t = self.nominal(q, dq, t) if self.nominal else np.zeros(n)
             qdot_t = self._limit(np.asarray(qdot_t, float))
-            if qdot_t.shape != (n,) or not np.isfinite(qdot_t).all():
+            if qdot_t.shape != (n,) or not all_finite(qdot_t):
                 return np.zeros(n), HierarchicalInfo(0.0, 0.0, 0.0, fault=Fault.NONFINITE_OUTPUT,
                                                      flags=("nonfinite_output",))
             return qdot_t, HierarchicalInfo(0.0, 0.0, 0.0)
@@ -266,7 +267,7 @@ class HierarchicalController:
         qdot = self._limit(qdot)
         fault: Fault = Fault.NONE
         flags: tuple[str, ...] = ()
-        if qdot.shape != (n,) or not np.isfinite(qdot).all():
+        if qdot.shape != (n,) or not all_finite(qdot):
             qdot, fault, flags = np.zeros(n), Fault.NONFINITE_OUTPUT, ("nonfinite_output",)
         return qdot, HierarchicalInfo(omega1, omega2, float(V_r[worst]), V_r, mu, V_p, lam1, eta,
                                       projected, float(mu[worst]), pos, fault, flags)

@@ -127,15 +127,18 @@ def nonfinite_inputs(q: np.ndarray, dq: np.ndarray, objects: Sequence[ObjectStat
 
     One sum per step decides the common case (NaN and ±inf propagate through it, inf - inf is
     NaN); only if it is not finite (or overflows) are the entries checked one array at a time."""
-    out: tuple[str, ...] = ()
-    if not all_finite(q, dq):
-        if not np.isfinite(q).all():
-            out += ("nonfinite_q",)
-        if not np.isfinite(dq).all():
-            out += ("nonfinite_dq",)
+    arrays = [q, dq]
     for o in objects or ():
-        p, v, a = o.position, o.velocity, o.acceleration
-        if not all_finite(p, v, a):
+        arrays += (o.position, o.velocity, o.acceleration)
+    if all_finite(*arrays):  # the common case: one call for every array
+        return ()
+    out: tuple[str, ...] = ()
+    if not np.isfinite(q).all():
+        out += ("nonfinite_q",)
+    if not np.isfinite(dq).all():
+        out += ("nonfinite_dq",)
+    for o in objects or ():
+        if not (np.isfinite(o.position).all() and np.isfinite(o.velocity).all() and np.isfinite(o.acceleration).all()):
             out += ("nonfinite_object",)
             break
     return out
