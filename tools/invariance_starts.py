@@ -4,6 +4,7 @@
     python tools/invariance_starts.py -n 1000 --seed 7 --experiment indy7_invariance_safe
     python tools/invariance_starts.py -n 100 --no-preparatory   # the same starts, repulsive row only
     python tools/invariance_starts.py --show 17          # one start, step by step (modes, y_r, y_p)
+    python tools/invariance_starts.py --no-joint-limits  # the controller without the robot's joint limits
 
 Each start k (rng = numpy.random.default_rng([seed, k])): q0 uniform within the joint limits
 (shrunk by 5 %), q̇0 = 0; a point object at distance d0 from the experiment's first control point,
@@ -11,8 +12,11 @@ from a uniformly random direction e, flying at speed v ∈ [0.1, 1] m/s straight
 initial position (arrival time d0/v ∈ [0.3, 1.5] s), redrawn until the start is safe: every
 repulsive row has y = h - threshold < 0. The controller is the experiment's invariance
 controller entry (the one with the preparatory constraint unless ``--no-preparatory``), nominal
-PD back to q0, and the loop is the kinematic double integrator of ``sim.world``'s acceleration
-mode, integrated exactly over each step with the command held (zero-order hold):
+PD back to q0, given the robot's joint limits (positions and speeds, as the experiment runner gives
+them: the joint limits' box of :mod:`invariance.control.joint_box`; ``--no-joint-limits``: without
+them, the arm free to spin up past its speed limits, as this tool ran before 2026-12-22), and the loop
+is the kinematic double integrator of ``sim.world``'s acceleration mode, integrated exactly over each
+step with the command held (zero-order hold):
 
     q+ = q + q̇ dt + U dt²/2,   q̇+ = q̇ + U dt,   U clipped to the experiment's acceleration bounds.
 
@@ -37,6 +41,7 @@ import numpy as np
 from invariance.constraints.design import ConstraintKind
 from invariance.control.invariance_config import controller_from_config
 from invariance.control.invariance_control import InvarianceController, Mode
+from invariance.control.joint_box import JointLimits
 from invariance.control.nominal import PDNominal
 from invariance.objects import ObjectState
 
@@ -73,7 +78,7 @@ class Harness:
     """The controller of one experiment, rebuilt per start around one compiled constraint set."""
 
     def __init__(self, experiment: str = "indy7_invariance_safe", preparatory: bool = True, dt: float = 1e-3,
-                 duration: float = 2.0, settings: dict | None = None):
+                 duration: float = 2.0, settings: dict | None = None, joint_limits: bool = True):
         from sim.experiment import Experiment
         from sim.runner import _invariance_config
 
@@ -96,11 +101,14 @@ class Harness:
         self.lo, self.hi = np.asarray(self.robot.lower_limits, float), np.asarray(self.robot.upper_limits, float)
         self.dt, self.steps = dt, int(round(duration / dt))
         self.point = 0
+        # the robot's joint limits, given to the controller as the experiment runner gives them (sim.runner)
+        self.limits = JointLimits(self.robot.lower_limits, self.robot.upper_limits,
+                                  self.robot.velocity_limits) if joint_limits else None
 
     def controller(self, q0) -> InvarianceController:
         """A fresh controller (its solver and mode state) with the PD nominal back to q0."""
         nom = PDNominal(np.asarray(q0, float), kp=self.nom.get("kp", 25.0), kd=self.nom.get("kd", 10.0))
-        return InvarianceController(self.ev, nom, self.settings)
+        return InvarianceController(self.ev, nom, self.settings, limits=self.limits)
 
     def scenario(self, seed: int, k: int):
         """(q0, object position, object velocity, speed, distance) of start k, safe at t = 0."""
@@ -164,9 +172,10 @@ class Harness:
 
 
 def run_starts(n: int = 100, seed: int = 0, experiment: str = "indy7_invariance_safe", preparatory: bool = True,
-               duration: float = 2.0, settings: dict | None = None, progress: bool = False) -> list[StartResult]:
+               duration: float = 2.0, settings: dict | None = None, progress: bool = False,
+               joint_limits: bool = True) -> list[StartResult]:
     """Starts 0..n-1 of ``seed`` (module docstring)."""
-    h = Harness(experiment, preparatory, duration=duration, settings=settings)
+    h = Harness(experiment, preparatory, duration=duration, settings=settings, joint_limits=joint_limits)
     out = []
     t0 = time.perf_counter()
     for k in range(n):
@@ -205,12 +214,15 @@ def main(argv=None) -> int:
                     help="a controller setting, e.g. --set socp_keep_repulsive=false")
     ap.add_argument("--show", type=int, default=None, help="trace one start")
     ap.add_argument("--tol", type=float, default=1e-3)
+    ap.add_argument("--no-joint-limits", action="store_true",
+                    help="the controller without the robot's joint limits (the runner gives them)")
     a = ap.parse_args(argv)
     import yaml
 
     settings = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in a.set)}
     if a.show is not None:
-        h = Harness(a.experiment, not a.no_preparatory, duration=a.duration, settings=settings)
+        h = Harness(a.experiment, not a.no_preparatory, duration=a.duration, settings=settings,
+                    joint_limits=not a.no_joint_limits)
         res, rows = h.run(a.seed, a.show, trace=True)
         last = None
         for i, mode, yr, yp, label, flags in rows:
@@ -220,7 +232,8 @@ def main(argv=None) -> int:
         print(asdict(res))
         return 0
     t0 = time.perf_counter()
-    res = run_starts(a.n, a.seed, a.experiment, not a.no_preparatory, a.duration, settings, progress=True)
+    res = run_starts(a.n, a.seed, a.experiment, not a.no_preparatory, a.duration, settings, progress=True,
+                     joint_limits=not a.no_joint_limits)
     el = time.perf_counter() - t0
     s = summary(res, a.tol)
     for r in res:
