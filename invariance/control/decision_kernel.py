@@ -63,7 +63,8 @@ typedef struct {
     const ll *partner, *row_point, *row_obj;
     u8 *tk, *rec;                          /* the latches: written only when the decision is taken here */
     double *ydot, *ye, *c, *AI, *bI, *u;   /* (m), (m), (m), (m, n), (m), (n) */
-    u8 *active, *considered, *use, *near, *tk_new, *rec_new;
+    const u8 *use;                         /* the rows used: all but the preparatory ones when use_prep = 0 */
+    u8 *active, *considered, *near, *tk_new, *rec_new;
     ll *idx;
     ll n_idx, k, flags;
 } inv_decision;
@@ -156,7 +157,6 @@ int inv_decide(inv_decision *d) {
         double yd = dot(r + 1, d->u_nom, n) - r[n + 1];
         if (!isfinite(yd) || !isfinite(r[0])) return -1;
         d->ydot[i] = yd;
-        d->use[i] = !(d->has_prep && !d->use_prep && d->is_prep[i]);
     }
     /* every row used (the numpy decision's use = None): its box products for a finite box */
     const int products = d->finite_box && !(d->has_prep && !d->use_prep);
@@ -337,7 +337,7 @@ class _Decision(ctypes.Structure):
                 + [(f, _llp) for f in ("partner", "row_point", "row_obj")]
                 + [(f, _u8p) for f in ("tk", "rec")]
                 + [(f, _dp) for f in ("ydot", "ye", "c", "AI", "bI", "u")]
-                + [(f, _u8p) for f in ("active", "considered", "use", "near", "tk_new", "rec_new")]
+                + [(f, _u8p) for f in ("use", "active", "considered", "near", "tk_new", "rec_new")]
                 + [("idx", _llp)]
                 + [(f, ctypes.c_longlong) for f in ("n_idx", "k", "flags")])
 
@@ -387,7 +387,6 @@ class DecisionKernel:
         m, n = int(ev.m), int(ev.n)
         self.m, self.n = m, n
         kind = np.asarray(ev.kind)
-        partner = np.asarray(ev.partner, dtype=np.int64)
         keep: list[np.ndarray] = []
         self._keep = keep  # every array the structure points into (kept alive here)
 
@@ -399,9 +398,13 @@ class DecisionKernel:
         is_cart = arr(kind == int(ConstraintKind.CARTESIAN), np.uint8)
         is_prep = arr(kind == int(ConstraintKind.PREPARATORY), np.uint8)
         rows = ev.rows
-        row_point = arr([r.point for r in rows], np.int64)
-        row_obj = arr([r.object for r in rows], np.int64)
+        partner = arr(ev.partner if m else [0], np.int64)
+        row_point = arr([r.point for r in rows] or [0], np.int64)
+        row_obj = arr([r.object for r in rows] or [0], np.int64)
         has_prep = bool(is_prep.any())
+        # the rows used (the numpy decision's use, fixed per controller): all but the preparatory rows when
+        # the settings switch them off
+        use = arr(~(is_prep.astype(bool) & (not use_preparatory)) if m else [0], np.uint8)
         if takeover.dtype != np.bool_ or recovering.dtype != np.bool_ or takeover.shape != (m,) or \
                 recovering.shape != (m,):
             raise CompileError("the latches must be (m,) bool arrays")
@@ -413,7 +416,7 @@ class DecisionKernel:
         d.prep_on = int(has_prep and use_preparatory)
         d.has_prep, d.use_prep, d.bounded = int(has_prep), int(use_preparatory), int(bounded)
         d.margin = 0
-        d.prep_alone = int(bool((is_prep.astype(bool) & (partner < 0)).any()))
+        d.prep_alone = int(bool((is_prep.astype(bool) & (partner[:m] < 0)).any()))
         self._sampled_margin = bool(sampled_margin and dt)
         self.u_nom = arr(np.zeros(n), np.float64)
         self.lb, self.ub = arr(np.zeros(n), np.float64), arr(np.zeros(n), np.float64)
@@ -424,7 +427,7 @@ class DecisionKernel:
         self.bI = arr(np.zeros(max(m, 1)), np.float64)
         self.u = arr(np.zeros(n), np.float64)
         self.active = arr(np.zeros(max(m, 1)), np.uint8)
-        self.considered, use, near, tk_new, rec_new = (arr(np.zeros(max(m, 1)), np.uint8) for _ in range(5))
+        self.considered, near, tk_new, rec_new = (arr(np.zeros(max(m, 1)), np.uint8) for _ in range(4))
         self.idx = arr(np.zeros(max(m, 1)), np.int64)
         # the kernel's output up to the positions and the object positions, copied by take() right after
         # the evaluation (a nominal controller that evaluates the same evaluator cannot change them)
@@ -435,19 +438,16 @@ class DecisionKernel:
         d.u_nom, d.lb, d.ub, d.mid, d.half, d.pred = (_ptr(a, _dp) for a in (self.u_nom, self.lb, self.ub, self.mid,
                                                                           self.half, self.pred))
         d.is_cart, d.is_prep = _ptr(is_cart, _u8p), _ptr(is_prep, _u8p)
-        d.partner, d.row_point, d.row_obj = (_ptr(a, _llp) for a in (partner if partner.size else arr([0], np.int64),
-                                                                      row_point, row_obj))
-        keep.append(partner)
+        d.partner, d.row_point, d.row_obj = (_ptr(a, _llp) for a in (partner, row_point, row_obj))
         d.tk, d.rec = takeover.ctypes.data_as(_u8p), recovering.ctypes.data_as(_u8p)
         d.ydot, d.ye, d.c, d.AI, d.bI, d.u = (_ptr(a, _dp) for a in (self.ydot, self.ye, self.c, self.AI, self.bI,
                                                                      self.u))
-        d.active, d.considered, d.use, d.near, d.tk_new, d.rec_new = (
-            _ptr(a, _u8p) for a in (self.active, self.considered, use, near, tk_new, rec_new))
+        d.use, d.active, d.considered, d.near, d.tk_new, d.rec_new = (
+            _ptr(a, _u8p) for a in (use, self.active, self.considered, near, tk_new, rec_new))
         d.idx = _ptr(self.idx, _llp)
         self._d = d
         self._ref = ctypes.byref(d)
         self._decide_fn, self._recheck_fn = self._lib.inv_decide, self._lib.inv_recheck
-        self._u_ptr = _ptr(self.u, _dp)
         self._recheck_u = arr(np.zeros(n), np.float64)
         self._recheck_ptr = _ptr(self._recheck_u, _dp)
         self.set_box(lb, ub)

@@ -507,7 +507,7 @@ class InvarianceController:
                 self._placement.place(q, objects)
             ro = self._clearance(objects)  # passed only when there is one (evaluators without it keep working)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
-            if self._dk is not None and vals.input == "acceleration":
+            if self._dk is not None:  # (built only for U = q̈)
                 self._dk.take()  # the rows for the compiled decision, before the nominal controller runs
         except Exception as exc:  # noqa: BLE001 - never raise in the loop
             log.warning("constraint evaluation failed: %s", exc)
@@ -521,7 +521,7 @@ class InvarianceController:
         if u_nom.shape != (self.n,) or not all_finite(u_nom):
             flags.append("nominal_nonfinite")
             u_nom = self._brake(dq)
-        decide = self._decide if self._dk is None or vals.input != "acceleration" else self._decide_compiled
+        decide = self._decide if self._dk is None else self._decide_compiled
         u, mode, solver, r_status, active, prow, tsol = decide(vals, u_nom, q, dq, objects, flags)
         if mode != Mode.EMERGENCY:
             self._last_geometry = (vals.motion, tuple(objects) if objects else ())

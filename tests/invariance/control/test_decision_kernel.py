@@ -60,7 +60,7 @@ def _nominal(rng):
     return nominal
 
 
-def _lockstep(ctrl, ref, robot, model, rng, K, steps=600, body=None, tol=1e-9):
+def _lockstep(ctrl, ref, robot, model, rng, K, steps=600, tol=1e-9):
     q, dq = Q0 + rng.normal(size=6) * 0.2, np.zeros(6)
     start = _objects(robot, model, q, rng, K)
     flags: Counter = Counter()
@@ -148,7 +148,7 @@ def test_whole_body_equals_the_oracle():
         ctrl = InvarianceController(ev, nominal, InvarianceSettings(**s), body=body)
         c = counting(ctrl)
         ref = ReferenceDecision(ev, nominal, InvarianceSettings(**s), body=body)
-        _lockstep(ctrl, ref, robot, model, rng, K=2, steps=400, body=body)
+        _lockstep(ctrl, ref, robot, model, rng, K=2, steps=400)
         codes.update(c)
     assert codes[decision_kernel.NOMINAL] > 0 and codes[decision_kernel.QP] > 0, codes
 
