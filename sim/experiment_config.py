@@ -312,6 +312,7 @@ class InvarianceSettingsSpec(_Open):
     input: Literal["acceleration", "torque"] = "acceleration"
     sampled_margin: StrictBool = False
     compiled_decision: StrictBool = True
+    joint_limit_weights: StrictBool = True
 
     @model_validator(mode="after")
     def _known(self):

@@ -27,7 +27,8 @@ mode (``prep_rise``), the number of mode changes (``switches``) and of relaxed Q
 *leaves the set* when excess_r > tol (1e-3); it is *bound-limited* when at some step a row that
 was out could not be held by any input within the acceleration bounds (the controller's flag
 ``rate_capped_by_bounds``: ẏ_min > -y/dt): from such a start {h ≤ threshold} is not reachable
-again at once, whatever the rule. Exit status 1 if any start leaves the set.
+again at once, whatever the rule (whether some input sequence over the whole run could have kept it
+inside is what ``tools/escape_oracle.py`` asks). Exit status 1 if any start leaves the set.
 """
 from __future__ import annotations
 

@@ -97,7 +97,14 @@ before 2., the box lb ≤ U ≤ ub of every step above (the rates c_i, the SOCP,
 the one :class:`~invariance.control.joint_box.JointLimitBox` leaves, the inputs after whose exact step
 every joint can still brake to rest before its position limits and stays within its velocity limits
 (flag ``joint_limits_bind`` where it differs from the fixed box). Without it the controller promises
-rates from inputs the arm cannot execute (it stops at a position limit, it saturates at v̄).
+rates from inputs the arm cannot execute (it stops at a position limit, it saturates at v̄). With the
+limits the corrective QP of 5. is weighted (setting ``joint_limit_weights``, default on;
+:mod:`invariance.control.joint_weights`, Chan & Dubey's weighted least norm): min (U - U_nom)ᵀ W
+(U - U_nom), W = diag(w), w_j = 1 + |∂H/∂q_j| while joint j moves toward its nearer position limit
+(q̇_j ∂H/∂q_j > 0), 1 otherwise, H(q) = Σ_j (q⁺_j - q⁻_j)² / (4 (q⁺_j - q_j)(q_j - q⁻_j)); solved as the
+unweighted chain in V = W^{1/2} U (rows A W^{-1/2}, box W^{1/2} [lb, ub]). The rows, rates and box are
+the same, only which admissible input is taken changes: the correction flees with the joints that
+have room instead of running one into its limit, where the box would then take the row's authority.
 
 Whole-body mode (``body=`` a :class:`~invariance.measures.whole_body.WholeBody`, experiment key
 ``whole_body: true``): before 1., the L·K moving points of the evaluator's set (one per link and
@@ -172,6 +179,7 @@ from invariance.constraints.constraint_set import ConstraintEvaluator, Constrain
 from invariance.constraints.design import ConstraintKind
 from invariance.control.decision_kernel import DELEGATE, NOMINAL, UNCONTROLLABLE
 from invariance.control.joint_box import JointLimitBox, JointLimits
+from invariance.control.joint_weights import JointLimitWeights
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
 from invariance.control.qp import (
     ClarabelCorrection,
@@ -196,6 +204,7 @@ log = logging.getLogger(__name__)
 CART, PREP = int(ConstraintKind.CARTESIAN), int(ConstraintKind.PREPARATORY)
 _NO_ROWS = np.zeros(0, np.intp)  # the active rows of a nominal step (shared, read-only)
 _NO_ROWS.flags.writeable = False
+_UNSET = object()  # the joint-limit weights of a step not computed yet (InvarianceController._correct)
 
 
 class Mode(str, Enum):
@@ -244,6 +253,9 @@ class InvarianceSettings:
     # the joint limits (the controller's ``limits=``) narrow the box of U = q̈ every step to the inputs
     # after which they can still be kept (invariance.control.joint_box); False: the fixed box only
     joint_limits: bool = True
+    # with the joint limits: the corrective QP's norm weighted by Chan & Dubey's joint-limit weights
+    # (invariance.control.joint_weights), a joint moving toward its position limit expensive; False: ‖U - U_nom‖²
+    joint_limit_weights: bool = True
     # True: x from the objects' surfaces (invariance.constraints.clearance): a sphere's radius (a
     # sensed object's grown by the tracker's margin), each link's exact gap in whole-body mode.
     # False (the default): x to the objects' positions, the thesis's point objects. Measured on the
@@ -335,6 +347,12 @@ class InvarianceController:
         self._jbox = None  # the joint limits' box (joint_box.py), per step
         if limits is not None and self.s.joint_limits and self.s.input == "acceleration" and self.s.dt:
             self._jbox = JointLimitBox(self.lb, self.ub, limits.lower, limits.upper, limits.velocity, self.s.dt)
+        self._weights = None  # the joint-limit weights of the correction (joint_weights.py)
+        if self._jbox is not None and limits is not None and self.s.joint_limit_weights:
+            self._weights = JointLimitWeights(limits.lower, limits.upper)
+        self._d: Any = None  # this step's W^{1/2} (None: unweighted; _UNSET: not computed yet)
+        self._state: tuple = ()  # this step's (q, q̇), for the weights
+        self._chain_scale: np.ndarray | None = None  # the scale of the chain solvers' box (None: unscaled)
         self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
         self._box_centre(self.lb, self.ub)
@@ -414,6 +432,7 @@ class InvarianceController:
         solvers = (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box)
         for solver in {id(x): x for x in solvers if x is not None}.values():  # _qp is often _osqp
             solver.set_bounds(lb, ub)
+        self._chain_scale = None
         if self._dk is not None:
             self._dk.set_box(lb, ub)
 
@@ -441,13 +460,37 @@ class InvarianceController:
         return bool(((u >= self._lb_tol) & (u <= self._ub_tol)).all())
 
     def _correct(self, u_nom, A, b, flags) -> QPResult:
-        """(5.2.15) along the fallback chain of the module docstring."""
+        """(5.2.15) along the fallback chain of the module docstring; with this step's joint-limit
+        weights W (``self._d`` = W^{1/2}) min (U - U_nom)ᵀ W (U - U_nom), solved in V = W^{1/2} U."""
+        d = self._d
+        if d is _UNSET:  # (set only when there are weights)
+            d = self._d = self._weights.sqrt_weights(*self._state)  # type: ignore[union-attr]
+        if d is None:
+            if self._chain_scale is not None:
+                self._scale_chain(None)
+            return self._correct_chain(u_nom, A, b, flags, self.lb, self.ub)
+        if self._chain_scale is None or not np.array_equal(d, self._chain_scale):
+            self._scale_chain(d)
+        r = self._correct_chain(d * u_nom, A / d, b, flags, d * self.lb, d * self.ub, d)
+        if r.u is not None:
+            r.u = r.u / d
+        return r
+
+    def _scale_chain(self, d) -> None:
+        """The chain solvers' box in the scaled input V = d U (d None: unscaled)."""
+        lb, ub = (self.lb, self.ub) if d is None else (d * self.lb, d * self.ub)
+        for solver in {id(x): x for _, x in self._chain if x is not None}.values():
+            solver.set_bounds(lb, ub)
+        self._chain_scale = None if d is None else d.copy()
+
+    def _correct_chain(self, u_nom, A, b, flags, lb, ub, d=None) -> QPResult:
+        """The chain of :meth:`_correct` in the (scaled) input whose box is [lb, ub] (U = V / d)."""
         r = None
         infeasible = False
         for name, qp in self._chain:
             if qp is None:  # analytic (5.2.16)
                 r = analytic_correction(u_nom, A, b)
-                if r.ok and self._in_bounds(r.u):
+                if r.ok and self._in_bounds(r.u if d is None else r.u / d):
                     # (5.2.16) is the QP's solution only if every multiplier is ≥ 0: U = U_nom - Aᵀμ
                     if A.shape[0] == 1 and not self.use_reference:  # one row: μ = -aᵀ(U - U_nom)/aᵀa
                         a = A[0]
@@ -470,7 +513,7 @@ class InvarianceController:
                 return r
             flags.append(f"{r.solver}_{r.label}")
             infeasible = r.status == SolveStatus.INFEASIBLE
-        rr = relaxed_correction(u_nom, A, b, self.lb, self.ub)
+        rr = relaxed_correction(u_nom, A, b, lb, ub)
         if rr.u is not None and np.all(np.isfinite(rr.u)) and rr.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE):
             flags.append("infeasible_relaxed")
             if rr.status == SolveStatus.INACCURATE:
@@ -493,6 +536,8 @@ class InvarianceController:
             return self._sensor_fault(dq, bad, t0)
         self._dq_last = dq.copy()
         flags: list[str] = []
+        if self._weights is not None:  # W^{1/2} of this step, computed by the first correction that needs it
+            self._d, self._state = _UNSET, (q, dq)
         if self._jbox is not None:  # the box the joint limits leave this step (joint_box.py)
             if self._jbox.binds(q, dq):
                 lb, ub = self._jbox.bounds(q, dq)

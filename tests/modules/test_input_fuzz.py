@@ -22,9 +22,9 @@ from modules import (
 from modules.config_paths import find_config
 from modules.protocol import looks_like_code_chain, parse_name_chain
 from modules.yaml_lines import LocatedYaml
-from tests.fuzz_tool import load
+from tests.tool_modules import load_tool
 
-FUZZ = load()
+FUZZ = load_tool("fuzz_inputs")
 LARGE_A = find_config("modules", "LargeA").read_text()
 THESIS = "00010-21114-00212-22214-00512-23112-00101"
 

@@ -9,9 +9,9 @@ from modules.config_paths import find_config
 from modules.errors import InvarianceError
 from sim.cli import main
 from sim.experiment_config import ExperimentConfigError, load_experiment
-from tests.fuzz_tool import load
+from tests.tool_modules import load_tool
 
-FUZZ = load()
+FUZZ = load_tool("fuzz_inputs")
 SINGULAR = find_config("experiments", "indy7_singular_approach")
 INVARIANCE = find_config("experiments", "indy7_invariance_safe")
 
@@ -35,6 +35,7 @@ INVARIANCE = find_config("experiments", "indy7_invariance_safe")
     (INVARIANCE, "controllers.1.invariance.controller.use_preparatory=1", "Input should be a valid boolean"),
     (INVARIANCE, "controllers.1.invariance.controller.compiled_decision=2", "Input should be a valid boolean"),
     (INVARIANCE, "controllers.1.invariance.controller.sampled_margin=1", "Input should be a valid boolean"),
+    (INVARIANCE, "controllers.1.invariance.controller.joint_limit_weights=0.5", "Input should be a valid boolean"),
     (SINGULAR, "dt=1e-9", "--set dt=1e-9: field 'dt': Input should be greater than or equal to 0.00001"),
     (SINGULAR, "dt=0.5", "--set dt=0.5: field 'dt': Input should be less than or equal to 0.1"),
     (SINGULAR, "duration=1e9", "--set duration=1e9: field 'duration': Input should be less than or equal to 3600"),

@@ -3,30 +3,20 @@
 and random safe starts stay in the set (tools/invariance_starts.py)."""
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from invariance.constraints.constraint_set import ConstraintValues
 from invariance.control.invariance_control import InvarianceController, InvarianceSettings, Mode
 
+from ...tool_modules import load_tool
 from .decide_oracle import ReferenceDecision
 
 DT = 1e-3
 
 
 def _tool():
-    name = "invariance_starts_tool"
-    if name not in sys.modules:
-        path = Path(__file__).resolve().parents[3] / "tools" / "invariance_starts.py"
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    return load_tool("invariance_starts")
 
 
 class Rows:
