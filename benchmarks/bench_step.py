@@ -17,6 +17,10 @@ change of the machine hits all columns alike and the ratios are measured in one 
   the tool, 1 cm apart, one object 6 cm away approaching, so the repulsive rows are active and the
   corrective QP (5.2.15) runs every step, OSQP);
 * ``inv-daqp``: the same problem, the corrective QP by DAQP (dual active set) instead of OSQP;
+* ``inv-daqp-limits`` / ``inv-daqp-limits-unweighted``: ``inv-daqp`` given Indy7's joint limits, as the
+  experiment runner gives them (the joint-limit box of joint_box.py every step), with and without the
+  joint-limit weights of the corrective QP (joint_weights.py; at this state every joint but the
+  fifth moves toward its nearer limit, so every step is weighted);
 * ``inv-analytic`` / ``inv-osqp-df``: the same with the danger field only (no preparatory row) and
   the same state, analytic (5.2.16) / OSQP. With the preparatory rows the analytic solution never
   applies here: (5.2.16) holds every enforced row at equality, and the considered preparatory row
@@ -85,8 +89,9 @@ def object_near_tool(robot):
     return ObjectState.many(p_tool[None] + np.array([[0.06, 0.02, 0.0]]), np.array([[-0.5, 0.0, 0.0]]))
 
 
-def invariance_controller(model, points, solver, preparatory=True):
-    """The ch. 5 controller of the module docstring (danger field, + preparatory on every point)."""
+def invariance_controller(model, points, solver, preparatory=True, limits=None, weights=True):
+    """The ch. 5 controller of the module docstring (danger field, + preparatory on every point); with
+    ``limits`` the robot's joint limits (the box of joint_box.py, and the joint-limit weights if ``weights``)."""
     from invariance.constraints.constraint_set import ConstraintSet
     from invariance.constraints.danger_fields import kinetostatic_danger_field
     from invariance.constraints.preparatory import PreparatoryConstraint
@@ -98,7 +103,7 @@ def invariance_controller(model, points, solver, preparatory=True):
         cs = cs.add(PreparatoryConstraint(df, lam_tar=2.0, threshold=10.0))
     ev = cs.build()
     return InvarianceController(ev, lambda q_, dq_, t: -4.0 * dq_, InvarianceSettings(
-        solver=solver, accel_lower=-1e3, accel_upper=1e3))
+        solver=solver, accel_lower=-1e3, accel_upper=1e3, joint_limit_weights=weights), limits=limits)
 
 
 def hierarchical_controller(model, points, case):
@@ -168,6 +173,12 @@ def cases(P):
                                ("inv-osqp-df", "osqp", False)):
         c = invariance_controller(model, tp, solver, prep)
         out[name] = ((lambda c=c: c.step(Q, DQ, ob)), solver)
+    from invariance.control.joint_box import JointLimits
+
+    limits = JointLimits(robot.lower_limits, robot.upper_limits, robot.velocity_limits)
+    for name, weights in (("inv-daqp-limits", True), ("inv-daqp-limits-unweighted", False)):
+        c = invariance_controller(model, tp, "daqp", True, limits, weights)
+        out[name] = ((lambda c=c: c.step(Q, DQ, ob)), "daqp")
     for case in ("rep", "kin", "dyn"):
         c = hierarchical_controller(model, lp, case)
         out[f"hier-{case}"] = ((lambda c=c: c.step(Q, DQ, obj_h, 0.0)), None)

@@ -352,7 +352,9 @@ class InvarianceController:
             self._weights = JointLimitWeights(limits.lower, limits.upper)
         self._d: Any = None  # this step's W^{1/2} (None: unweighted; _UNSET: not computed yet)
         self._state: tuple = ()  # this step's (q, q̇), for the weights
-        self._chain_scale: np.ndarray | None = None  # the scale of the chain solvers' box (None: unscaled)
+        # the box each solver holds: solver -> None (this step's box) or d (the box scaled by d, V = d U); a
+        # solver not in it holds an older box. Solvers get the box when they are used (_use), not every step
+        self._solver_box: dict[Any, Any] = {}
         self._bounded = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
         self._finite_box = bool(np.isfinite(self.lb).all() and np.isfinite(self.ub).all())
         self._box_centre(self.lb, self.ub)
@@ -429,10 +431,7 @@ class InvarianceController:
         self.lb, self.ub = lb, ub
         self._lb_tol, self._ub_tol = lb - 1e-12, ub + 1e-12
         self._box_centre(lb, ub)
-        solvers = (self._osqp, self._clarabel, self._qp, self._socp_cl, self._socp_box)
-        for solver in {id(x): x for x in solvers if x is not None}.values():  # _qp is often _osqp
-            solver.set_bounds(lb, ub)
-        self._chain_scale = None
+        self._solver_box.clear()  # every solver gets the new box when it is next used (_use)
         if self._dk is not None:
             self._dk.set_box(lb, ub)
 
@@ -466,22 +465,19 @@ class InvarianceController:
         if d is _UNSET:  # (set only when there are weights)
             d = self._d = self._weights.sqrt_weights(*self._state)  # type: ignore[union-attr]
         if d is None:
-            if self._chain_scale is not None:
-                self._scale_chain(None)
             return self._correct_chain(u_nom, A, b, flags, self.lb, self.ub)
-        if self._chain_scale is None or not np.array_equal(d, self._chain_scale):
-            self._scale_chain(d)
         r = self._correct_chain(d * u_nom, A / d, b, flags, d * self.lb, d * self.ub, d)
         if r.u is not None:
             r.u = r.u / d
         return r
 
-    def _scale_chain(self, d) -> None:
-        """The chain solvers' box in the scaled input V = d U (d None: unscaled)."""
-        lb, ub = (self.lb, self.ub) if d is None else (d * self.lb, d * self.ub)
-        for solver in {id(x): x for _, x in self._chain if x is not None}.values():
-            solver.set_bounds(lb, ub)
-        self._chain_scale = None if d is None else d.copy()
+    def _use(self, solver, d=None, lb=None, ub=None):
+        """``solver`` holding this step's box ([lb, ub], scaled by d when given; V = d U)."""
+        held = self._solver_box.get(solver, _UNSET)
+        if held is not d:  # (a step's weights are a new array: no comparison of values)
+            solver.set_bounds(self.lb if lb is None else lb, self.ub if ub is None else ub)
+            self._solver_box[solver] = d
+        return solver
 
     def _correct_chain(self, u_nom, A, b, flags, lb, ub, d=None) -> QPResult:
         """The chain of :meth:`_correct` in the (scaled) input whose box is [lb, ub] (U = V / d)."""
@@ -508,7 +504,7 @@ class InvarianceController:
                 continue
             if infeasible:
                 continue
-            r = qp.solve(u_nom, A, b)
+            r = self._use(qp, d, lb, ub).solve(u_nom, A, b)
             if r.ok:
                 return r
             flags.append(f"{r.solver}_{r.label}")
@@ -956,7 +952,7 @@ class InvarianceController:
         if s.socp_solver == "clarabel" or keep:
             if self._socp_cl is None or self._socp_cl.r != float(s.socp_radius):
                 self._socp_cl = ClarabelSocp(self.n, s.socp_radius, self.lb, self.ub)
-            r = self._socp_cl.solve(a, G if keep else None, h if keep else None)
+            r = self._use(self._socp_cl).solve(a, G if keep else None, h if keep else None)
             if self._socp_usable(r, G if keep else None, h if keep else None):
                 return float(a @ r.u - bp)
             flags.append(f"{r.solver}_{r.label}")
@@ -965,7 +961,7 @@ class InvarianceController:
                 # (each row alone is feasible within the bounds by the choice of c_j)
                 if self._socp_box is None:
                     self._socp_box = ClarabelSocp(self.n, self._box_radius, self.lb, self.ub)
-                rb = self._socp_box.solve(a, G, h)
+                rb = self._use(self._socp_box).solve(a, G, h)
                 if rb.u is not None and (rb.ok or rb.status == SolveStatus.INACCURATE) and bool(
                         np.all(G @ rb.u - h <= 1e-6)):
                     flags.append("socp_ball_widened")
@@ -974,7 +970,7 @@ class InvarianceController:
                 flags.append(f"{rb.solver}_box_{rb.label}")
             if keep:
                 flags.append("socp_repulsive_rows_dropped")
-                r = self._socp_cl.solve(a)
+                r = self._use(self._socp_cl).solve(a)
                 if self._socp_usable(r):
                     return float(a @ r.u - bp)
                 flags.append(f"{r.solver}_{r.label}")

@@ -37,6 +37,7 @@ from typing import Any, Callable
 
 import numpy as np
 import scipy.sparse as sp
+from numpy import count_nonzero
 
 from invariance.errors import SolverError
 from invariance.finite import all_finite
@@ -82,9 +83,13 @@ class QPResult:
 
 
 def _bounds(n, lb, ub):
-    lb = np.full(n, -np.inf) if lb is None else np.broadcast_to(np.asarray(lb, float), (n,)).copy()
-    ub = np.full(n, np.inf) if ub is None else np.broadcast_to(np.asarray(ub, float), (n,)).copy()
-    if np.any(lb > ub):
+    if (type(lb) is np.ndarray and type(ub) is np.ndarray and lb.shape == ub.shape == (n,)
+            and lb.dtype == ub.dtype == float):
+        lb, ub = lb.copy(), ub.copy()  # the per-step box (arrays already): no broadcast
+    else:
+        lb = np.full(n, -np.inf) if lb is None else np.broadcast_to(np.asarray(lb, float), (n,)).copy()
+        ub = np.full(n, np.inf) if ub is None else np.broadcast_to(np.asarray(ub, float), (n,)).copy()
+    if count_nonzero(lb > ub):
         bad = np.flatnonzero(lb > ub)
         raise SolverError(f"acceleration bounds: lower > upper at {bad.tolist()} (lower={lb[bad].tolist()}, "
                           f"upper={ub[bad].tolist()})")
@@ -278,6 +283,7 @@ class DaqpCorrection:
             raise SolverError(f"DAQP weights must be positive and finite, got {w.tolist()}")
         self._w = None if weights is None else w
         self._H = np.diag(w)
+        self._sized = -1  # the row count the bound vectors [box; rows] are built for (-1: none yet)
         self.set_bounds(lb, ub)
 
     def set_bounds(self, lb, ub) -> None:
@@ -285,7 +291,8 @@ class DaqpCorrection:
         self.lb, self.ub = _bounds(self.n, lb, ub)
         self._bu0 = np.minimum(self.ub, _DAQP_INF)
         self._bl0 = np.maximum(self.lb, -_DAQP_INF)
-        self._sized = -1  # the bound vectors are rebuilt for the next row count
+        if self._sized >= 0:  # the box part of the bound vectors, in place (their row part is per solve)
+            self._bu[:self.n], self._bl[:self.n] = self._bu0, self._bl0
 
     def solve(self, u_nom, A, b) -> QPResult:
         """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (DAQP)."""

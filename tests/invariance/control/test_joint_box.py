@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from invariance.control.joint_box import JointLimitBox, JointLimits
-from invariance.control.qp import ClarabelCorrection, ClarabelSocp, OsqpCorrection
+from invariance.control.qp import ClarabelCorrection, ClarabelSocp, DaqpCorrection, OsqpCorrection
 from invariance.errors import SolverError
 
 T = 1e-3
@@ -82,17 +82,21 @@ def test_set_bounds_gives_the_fresh_solvers_solution():
     osqp_ = OsqpCorrection(n, 3, -np.ones(n) * 10, np.ones(n) * 10)
     cl = ClarabelCorrection(n, -np.ones(n) * 10, np.ones(n) * 10)
     soc = ClarabelSocp(n, 5.0, -np.ones(n) * 10, np.ones(n) * 10)
+    dq = DaqpCorrection(n, -np.ones(n) * 10, np.ones(n) * 10)
     for _ in range(30):
         lo = -rng.uniform(0.5, 10.0, n)
         hi = rng.uniform(0.5, 10.0, n)
         A, b, u_nom = rng.normal(size=(2, n)), rng.normal(size=2), rng.normal(size=n) * 8
-        for s in (osqp_, cl, soc):
+        r0 = dq.solve(u_nom, A, b)  # sized before the new box (its bound vectors are then updated in place)
+        assert r0.u is None or np.all((r0.u >= dq.lb - 1e-9) & (r0.u <= dq.ub + 1e-9))
+        for s in (osqp_, cl, soc, dq):
             s.set_bounds(lo, hi)
-        r1, r2 = osqp_.solve(u_nom, A, b), cl.solve(u_nom, A, b)
+        r1, r2, r3 = osqp_.solve(u_nom, A, b), cl.solve(u_nom, A, b), dq.solve(u_nom, A, b)
         ref = ClarabelCorrection(n, lo, hi).solve(u_nom, A, b)
-        assert r1.ok and r2.ok and ref.ok
+        assert r1.ok and r2.ok and r3.ok and ref.ok
         np.testing.assert_allclose(r1.u, ref.u, atol=1e-5)
         np.testing.assert_allclose(r2.u, ref.u, atol=1e-7)
+        np.testing.assert_allclose(r3.u, ref.u, atol=1e-7)
         s1, s2 = soc.solve(A[0]), ClarabelSocp(n, 5.0, lo, hi).solve(A[0])
         np.testing.assert_allclose(s1.u, s2.u, atol=1e-7)
 
