@@ -101,8 +101,9 @@ rates from inputs the arm cannot execute (it stops at a position limit, it satur
 limits the corrective QP of 5. is weighted (setting ``joint_limit_weights``, default on;
 :mod:`invariance.control.joint_weights`, Chan & Dubey's weighted least norm): min (U - U_nom)ᵀ W
 (U - U_nom), W = diag(w), w_j = 1 + |∂H/∂q_j| while joint j moves toward its nearer position limit
-(q̇_j ∂H/∂q_j > 0), 1 otherwise, H(q) = Σ_j (q⁺_j - q⁻_j)² / (4 (q⁺_j - q_j)(q_j - q⁻_j)); solved as the
-unweighted chain in V = W^{1/2} U (rows A W^{-1/2}, box W^{1/2} [lb, ub]). The rows, rates and box are
+(q̇_j ∂H/∂q_j > 0), 1 otherwise, H(q) = Σ_j (q⁺_j - q⁻_j)² / (4 (q⁺_j - q_j)(q_j - q⁻_j)); solved by DAQP
+itself (H = W) when it heads the chain, else as the unweighted chain in V = W^{1/2} U (rows A W^{-1/2},
+box W^{1/2} [lb, ub]). The rows, rates and box are
 the same, only which admissible input is taken changes: the correction flees with the joints that
 have room instead of running one into its limit, where the box would then take the row's authority.
 
@@ -350,7 +351,7 @@ class InvarianceController:
         self._weights = None  # the joint-limit weights of the correction (joint_weights.py)
         if self._jbox is not None and limits is not None and self.s.joint_limit_weights:
             self._weights = JointLimitWeights(limits.lower, limits.upper)
-        self._d: Any = None  # this step's W^{1/2} (None: unweighted; _UNSET: not computed yet)
+        self._w: Any = None  # this step's joint-limit weights w (None: unweighted; _UNSET: not computed yet)
         self._state: tuple = ()  # this step's (q, q̇), for the weights
         # the box each solver holds: solver -> None (this step's box) or d (the box scaled by d, V = d U); a
         # solver not in it holds an older box. Solvers get the box when they are used (_use), not every step
@@ -460,13 +461,23 @@ class InvarianceController:
 
     def _correct(self, u_nom, A, b, flags) -> QPResult:
         """(5.2.15) along the fallback chain of the module docstring; with this step's joint-limit
-        weights W (``self._d`` = W^{1/2}) min (U - U_nom)ᵀ W (U - U_nom), solved in V = W^{1/2} U."""
-        d = self._d
-        if d is _UNSET:  # (set only when there are weights)
-            d = self._d = self._weights.sqrt_weights(*self._state)  # type: ignore[union-attr]
-        if d is None:
+        weights W = diag(w) min (U - U_nom)ᵀ W (U - U_nom): by DAQP itself (H = W) when it heads the
+        chain, else (and after a failed DAQP solve) the chain in V = W^{1/2} U."""
+        w = self._w
+        if w is _UNSET:  # (set only when there are weights)
+            w = self._w = self._weights.weights(*self._state)  # type: ignore[union-attr]
+        if w is None:
             return self._correct_chain(u_nom, A, b, flags, self.lb, self.ub)
-        r = self._correct_chain(d * u_nom, A / d, b, flags, d * self.lb, d * self.ub, d)
+        start, infeasible = 0, False
+        name, qp = self._chain[0]
+        if name == "daqp":
+            r = self._use(qp).solve(u_nom, A, b, w=w)
+            if r.ok:
+                return r
+            flags.append(f"{r.solver}_{r.label}")
+            start, infeasible = 1, r.status == SolveStatus.INFEASIBLE
+        d = np.sqrt(w)
+        r = self._correct_chain(d * u_nom, A / d, b, flags, d * self.lb, d * self.ub, d, start, infeasible)
         if r.u is not None:
             r.u = r.u / d
         return r
@@ -479,11 +490,11 @@ class InvarianceController:
             self._solver_box[solver] = d
         return solver
 
-    def _correct_chain(self, u_nom, A, b, flags, lb, ub, d=None) -> QPResult:
-        """The chain of :meth:`_correct` in the (scaled) input whose box is [lb, ub] (U = V / d)."""
+    def _correct_chain(self, u_nom, A, b, flags, lb, ub, d=None, start=0, infeasible=False) -> QPResult:
+        """The chain of :meth:`_correct` from entry ``start`` in the (scaled) input whose box is [lb, ub]
+        (U = V / d); ``infeasible``: an earlier solver found the rows infeasible (skip the other QPs)."""
         r = None
-        infeasible = False
-        for name, qp in self._chain:
+        for name, qp in self._chain[start:]:
             if qp is None:  # analytic (5.2.16)
                 r = analytic_correction(u_nom, A, b)
                 if r.ok and self._in_bounds(r.u if d is None else r.u / d):
@@ -533,7 +544,7 @@ class InvarianceController:
         self._dq_last = dq.copy()
         flags: list[str] = []
         if self._weights is not None:  # W^{1/2} of this step, computed by the first correction that needs it
-            self._d, self._state = _UNSET, (q, dq)
+            self._w, self._state = _UNSET, (q, dq)
         if self._jbox is not None:  # the box the joint limits leave this step (joint_box.py)
             if self._jbox.binds(q, dq):
                 lb, ub = self._jbox.bounds(q, dq)

@@ -26,9 +26,9 @@ which of the admissible inputs is taken changes. Joints without two finite limit
 w_j is capped at ``W_MAX`` (a joint at its limit: ∂H/∂q = ∞), which leaves it practically frozen for
 the correction while the solvers' data stay finite.
 
-The controller solves the weighted QP in the scaled input V = W^{1/2} U (the closest V to W^{1/2}
-U_nom with A W^{-1/2} V ≤ b and W^{1/2} lb ≤ V ≤ W^{1/2} ub), so every solver of the chain keeps its
-unweighted form.
+DAQP takes the weighted norm itself (H = W); every other solver of the controller's chain gets the
+weighted QP in the scaled input V = W^{1/2} U (the closest V to W^{1/2} U_nom with A W^{-1/2} V ≤ b
+and W^{1/2} lb ≤ V ≤ W^{1/2} ub) and keeps its unweighted form.
 """
 from __future__ import annotations
 
@@ -56,12 +56,12 @@ class JointLimitWeights:
         den = (self.upper - q) * (q - self.lower)
         return self._r2 * (2.0 * q - self._sum) / np.maximum(4.0 * den * den, 1e-300)
 
-    def sqrt_weights(self, q, dq) -> np.ndarray | None:
-        """W^{1/2} for the state (q, q̇); None when every weight is 1 (no joint moves toward a limit)."""
+    def weights(self, q, dq) -> np.ndarray | None:
+        """w for the state (q, q̇); None when every weight is 1 (no joint moves toward a limit)."""
         if not self.active:
             return None
         g = self.gradient(q)
         toward = dq * g > 0.0
         if not count_nonzero(toward):
             return None
-        return np.sqrt(1.0 + toward * np.minimum(np.abs(g), W_MAX - 1.0))
+        return 1.0 + toward * np.minimum(np.abs(g), W_MAX - 1.0)

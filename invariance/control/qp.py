@@ -283,6 +283,7 @@ class DaqpCorrection:
             raise SolverError(f"DAQP weights must be positive and finite, got {w.tolist()}")
         self._w = None if weights is None else w
         self._H = np.diag(w)
+        self._Hw = np.zeros((n, n))  # the per-solve weights' H (solve(w=))
         self._sized = -1  # the row count the bound vectors [box; rows] are built for (-1: none yet)
         self.set_bounds(lb, ub)
 
@@ -294,8 +295,9 @@ class DaqpCorrection:
         if self._sized >= 0:  # the box part of the bound vectors, in place (their row part is per solve)
             self._bu[:self.n], self._bl[:self.n] = self._bu0, self._bl0
 
-    def solve(self, u_nom, A, b) -> QPResult:
-        """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (DAQP)."""
+    def solve(self, u_nom, A, b, w=None) -> QPResult:
+        """(5.2.15) for these rows: min ‖U - U_nom‖² s.t. A U ≤ b, lb ≤ U ≤ ub (DAQP); with ``w`` (n
+        positive weights) min (U - U_nom)ᵀ diag(w) (U - U_nom) instead of the constructor's weights."""
         t0 = time.perf_counter()
         m = len(A)
         n = self.n
@@ -311,11 +313,17 @@ class DaqpCorrection:
         if not all_finite(A, u_nom) or (sb != sb and np.isnan(b).any()):
             return QPResult(None, SolveStatus.ERROR, self.name, time.perf_counter() - t0, detail="nonfinite_data")
         np.minimum(b, _DAQP_INF, out=self._bu[n:])
-        f = -u_nom if self._w is None else -self._w * u_nom
+        H = self._H
+        if w is not None:  # this solve's weights (the joint-limit weights: invariance.control.joint_weights)
+            H = self._Hw
+            H.flat[::n + 1] = w
+            f = -w * u_nom
+        else:
+            f = -u_nom if self._w is None else -self._w * u_nom
         if not A.flags.c_contiguous:  # DAQP reads A row-major
             A = np.ascontiguousarray(A)
         try:
-            x, _, flag, info = self._daqp.solve(self._H, f, A, self._bu, self._bl,
+            x, _, flag, info = self._daqp.solve(H, f, A, self._bu, self._bl,
                                                 self._sense, primal_tol=self.primal_tol,
                                                 iter_limit=self.iter_limit)
         except Exception as exc:  # noqa: BLE001

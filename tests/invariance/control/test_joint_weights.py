@@ -30,16 +30,16 @@ def test_gradient_is_the_derivative_of_the_criterion():
 def test_only_a_joint_moving_toward_its_limit_is_weighted():
     w = JointLimitWeights(LO, HI)
     q = np.array([2.5, -0.8, 1.5, 0.0])  # joint 0 near its upper limit, joint 1 near its lower one
-    assert w.sqrt_weights(q, np.zeros(4)) is None  # at rest: free
-    assert w.sqrt_weights(q, np.array([-1.0, 1.0, 0.0, 5.0])) is None  # both moving back to mid-range
-    d = w.sqrt_weights(q, np.array([1.0, -1.0, 0.3, 5.0]))
+    assert w.weights(q, np.zeros(4)) is None  # at rest: free
+    assert w.weights(q, np.array([-1.0, 1.0, 0.0, 5.0])) is None  # both moving back to mid-range
+    ww = w.weights(q, np.array([1.0, -1.0, 0.3, 5.0]))
     g = w.gradient(q)
-    np.testing.assert_allclose(d ** 2, [1 + abs(g[0]), 1 + abs(g[1]), 1 + abs(g[2]), 1.0])
-    assert d[0] > 2 and d[1] > 2  # near a limit the weights are large
+    np.testing.assert_allclose(ww, [1 + abs(g[0]), 1 + abs(g[1]), 1 + abs(g[2]), 1.0])
+    assert ww[0] > 4 and ww[1] > 4  # near a limit the weights are large
     # at a limit: capped
-    d = w.sqrt_weights(np.array([3.0, 0.0, 1.5, 0.0]), np.array([1.0, 0.0, 0.0, 0.0]))
-    assert d[0] ** 2 == W_MAX and np.all(d[1:] == 1.0)
-    assert JointLimitWeights(np.full(3, -np.inf), np.full(3, np.inf)).sqrt_weights(np.zeros(3), np.ones(3)) is None
+    ww = w.weights(np.array([3.0, 0.0, 1.5, 0.0]), np.array([1.0, 0.0, 0.0, 0.0]))
+    assert ww[0] == W_MAX and np.all(ww[1:] == 1.0)
+    assert JointLimitWeights(np.full(3, -np.inf), np.full(3, np.inf)).weights(np.zeros(3), np.ones(3)) is None
 
 
 def _controller(solver, n_rows=1):
@@ -61,10 +61,10 @@ def _controller(solver, n_rows=1):
 
 @pytest.mark.parametrize("solver", ["daqp", "osqp", "analytic", "clarabel"])
 def test_corrective_input_is_the_weighted_qps_solution(solver):
-    """With this step's weights W the chain (including the analytic (5.2.16) and the relaxed fallback)
-    returns the minimizer of (U - U_nom)ᵀ W (U - U_nom) within the rows and the box (an independent
-    Clarabel solve with P = W); without them the unweighted one, which differs (so the solvers hold
-    the unscaled box again after a weighted solve)."""
+    """With this step's weights W the chain (DAQP with H = W; the others, the analytic (5.2.16) and the
+    relaxed fallback in V = W^{1/2} U) returns the minimizer of (U - U_nom)ᵀ W (U - U_nom) within the
+    rows and the box (an independent Clarabel solve with P = W); without them the unweighted one,
+    which differs (so the solvers hold the unscaled box again after a weighted solve)."""
     import clarabel
     from scipy import sparse
 
@@ -83,7 +83,7 @@ def test_corrective_input_is_the_weighted_qps_solution(solver):
         d = np.sqrt(rng.uniform(1.0, 30.0, n))
         u_w = None
         for dd in (d, None):
-            ctl._d = dd
+            ctl._w = None if dd is None else dd ** 2
             flags = []
             r = ctl._correct(u_nom, A, b, flags)
             w = np.ones(n) if dd is None else dd ** 2
