@@ -21,6 +21,8 @@ change of the machine hits all columns alike and the ratios are measured in one 
   experiment runner gives them (the joint-limit box of joint_box.py every step), with and without the
   joint-limit weights of the corrective QP (joint_weights.py; at this state every joint but the
   fifth moves toward its nearer limit, so every step is weighted);
+* ``inv-daqp-lookahead``: ``inv-daqp-limits`` with the object's copy 0.4 s ahead (lookahead.py, the
+  runner's default): twice the rows of the object, the copy 0.14 m past the tool point;
 * ``inv-analytic`` / ``inv-osqp-df``: the same with the danger field only (no preparatory row) and
   the same state, analytic (5.2.16) / OSQP. With the preparatory rows the analytic solution never
   applies here: (5.2.16) holds every enforced row at equality, and the considered preparatory row
@@ -89,16 +91,17 @@ def object_near_tool(robot):
     return ObjectState.many(p_tool[None] + np.array([[0.06, 0.02, 0.0]]), np.array([[-0.5, 0.0, 0.0]]))
 
 
-def invariance_controller(model, points, solver, preparatory=True, limits=None, weights=True):
+def invariance_controller(model, points, solver, preparatory=True, limits=None, weights=True, lookahead=()):
     """The ch. 5 controller of the module docstring (danger field, + preparatory on every point); with
-    ``limits`` the robot's joint limits (the box of joint_box.py, and the joint-limit weights if ``weights``)."""
+    ``limits`` the robot's joint limits (the box of joint_box.py, and the joint-limit weights if ``weights``);
+    ``lookahead``: the object's predicted copies (lookahead.py)."""
     from invariance.constraints.constraint_set import ConstraintSet
     from invariance.constraints.danger_fields import kinetostatic_danger_field
     from invariance.constraints.preparatory import PreparatoryConstraint
     from invariance.control.invariance_control import InvarianceController, InvarianceSettings
 
     df = kinetostatic_danger_field(k1=0.05, k2=0.05, gamma=1.0, threshold=1.0)
-    cs = ConstraintSet(model, points, 1).add(df)
+    cs = ConstraintSet(model, points, 1, lookahead=lookahead).add(df)
     if preparatory:
         cs = cs.add(PreparatoryConstraint(df, lam_tar=2.0, threshold=10.0))
     ev = cs.build()
@@ -176,8 +179,9 @@ def cases(P):
     from invariance.control.joint_box import JointLimits
 
     limits = JointLimits(robot.lower_limits, robot.upper_limits, robot.velocity_limits)
-    for name, weights in (("inv-daqp-limits", True), ("inv-daqp-limits-unweighted", False)):
-        c = invariance_controller(model, tp, "daqp", True, limits, weights)
+    for name, weights, look in (("inv-daqp-limits", True, ()), ("inv-daqp-limits-unweighted", False, ()),
+                                ("inv-daqp-lookahead", True, (0.4,))):
+        c = invariance_controller(model, tp, "daqp", True, limits, weights, look)
         out[name] = ((lambda c=c: c.step(Q, DQ, ob)), "daqp")
     for case in ("rep", "kin", "dyn"):
         c = hierarchical_controller(model, lp, case)

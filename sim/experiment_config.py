@@ -343,8 +343,17 @@ class InvarianceSpec(_Strict):
     """The ``invariance:`` mapping of a controller of type invariance (validated at load time)."""
 
     constraints: list[ConstraintEntry] = Field(default_factory=list)
+    # [s] the objects' predicted copies whose rows the set also holds (invariance.control.lookahead);
+    # absent: its DEFAULT_LOOKAHEAD, []: none (the thesis's rows)
+    lookahead: Optional[list[Annotated[Finite, Gt(0), Le(MAX_DURATION)]]] = None
     controller: InvarianceSettingsSpec = Field(default_factory=InvarianceSettingsSpec)
     nominal: InvarianceNominalSpec = Field(default_factory=InvarianceNominalSpec)
+
+    @model_validator(mode="after")
+    def _distinct(self):
+        if self.lookahead is not None and len(set(self.lookahead)) != len(self.lookahead):
+            raise ValueError(f"lookahead: the times must be distinct, got {self.lookahead}")
+        return self
 
 
 class VelocityDamperSpec(_Strict):

@@ -13,7 +13,8 @@ question directly, as a nonlinear program over the whole run (CasADi + IPOPT, ex
     s.t.  q_{k+1} = q_k + Δ q̇_k + ½Δ² U_k,  q̇_{k+1} = q̇_k + Δ U_k      (the harness's exact step)
           lb ≤ U_k ≤ ub                          (the experiment's acceleration bounds)
           q⁻ ≤ q_k ≤ q⁺,  |q̇_k| ≤ v̄            (the robot's joint limits)
-          y_r(q_k, q̇_k, x_obj(t_k), ẋ_obj) ≤ -δ   (every repulsive row, at every knot; δ = ``margin``)
+          y_r(q_k, q̇_k, x_obj(t_k), ẋ_obj) ≤ -δ   (every repulsive row at every knot; δ = ``margin``;
+                                                   the object's rows, not its look-ahead copies)
     min Σ ‖U_k‖²,  from the start's q_0 and q̇_0 = 0.
 
 A solution is then *verified*: the held inputs are replayed through the harness's own 1 kHz
@@ -70,8 +71,8 @@ class EscapeOracle:
         ev = self.h.ev
         n = self.h.n
         q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
-        if ev.cset.n_objects > 1:
-            raise ValueError(f"the oracle handles one object, the constraint set has {ev.cset.n_objects}")
+        if ev.cset.n_real > 1:
+            raise ValueError(f"the oracle handles one object, the constraint set has {ev.cset.n_real}")
         xo, vo = ca.SX.sym("xo", 3), ca.SX.sym("vo", 3)
         Rs, ps, _, _ = symbolic_kinematics(self.h.model, q)
         cps = ev.motion.cps
@@ -81,7 +82,9 @@ class EscapeOracle:
             c = e.constraint
             if not isinstance(c, CartesianConstraint):
                 continue
-            for pt, par in zip(e.points, e.params):
+            for pt, ob, par in zip(e.points, e.objects, e.params):
+                if ob >= 1:  # a look-ahead copy's row (invariance.control.lookahead): the object's own rows only
+                    continue
                 x = pos[int(pt)]
                 xd = ca.jtimes(x, q, dq)
                 hval = ca.substitute(c.h, ca.vertcat(c.x, c.xd, c.p_sym), ca.vertcat(x - xo, xd - vo, ca.DM(par)))
@@ -139,7 +142,7 @@ class EscapeOracle:
             q, dq = q + dq * dt + 0.5 * u * dt * dt, dq + u * dt
             t = (i + 1) * dt
             vals = h.ev.evaluate(q, dq, [ObjectState(xo0 + vo * t, vo)])
-            worst = max(worst, float(np.max(vals.y[vals.kind == CART])))
+            worst = max(worst, float(np.max(vals.y[(vals.kind == CART) & h.ev.real])))
             if lim is not None:
                 lim_ex = max(lim_ex, float(np.max(np.maximum(lim.lower - q, q - lim.upper))),
                              float(np.max(np.abs(dq) - lim.velocity)))

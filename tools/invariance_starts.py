@@ -11,7 +11,9 @@ Each start k (rng = numpy.random.default_rng([seed, k])): q0 uniform within the 
 from a uniformly random direction e, flying at speed v ∈ [0.1, 1] m/s straight at the point's
 initial position (arrival time d0/v ∈ [0.3, 1.5] s), redrawn until the start is safe: every
 repulsive row has y = h - threshold < 0. The controller is the experiment's invariance
-controller entry (the one with the preparatory constraint unless ``--no-preparatory``), nominal
+controller entry (the one with the preparatory constraint unless ``--no-preparatory``) with the
+runner's default look-ahead rows (invariance.control.lookahead, 0.4 s; ``--lookahead none``: the
+thesis's rows, as the experiment file itself runs them), nominal
 PD back to q0, given the robot's joint limits (positions and speeds, as the experiment runner gives
 them: the joint limits' box of :mod:`invariance.control.joint_box`; ``--no-joint-limits``: without
 them, the arm free to spin up past its speed limits, as this tool ran before 2026-12-22), and the loop
@@ -43,6 +45,7 @@ from invariance.constraints.design import ConstraintKind
 from invariance.control.invariance_config import controller_from_config
 from invariance.control.invariance_control import InvarianceController, Mode
 from invariance.control.joint_box import JointLimits
+from invariance.control.lookahead import DEFAULT_LOOKAHEAD
 from invariance.control.nominal import PDNominal
 from invariance.objects import ObjectState
 
@@ -79,7 +82,8 @@ class Harness:
     """The controller of one experiment, rebuilt per start around one compiled constraint set."""
 
     def __init__(self, experiment: str = "indy7_invariance_safe", preparatory: bool = True, dt: float = 1e-3,
-                 duration: float = 2.0, settings: dict | None = None, joint_limits: bool = True):
+                 duration: float = 2.0, settings: dict | None = None, joint_limits: bool = True,
+                 lookahead: list | None = None):
         from sim.experiment import Experiment
         from sim.runner import _invariance_config
 
@@ -95,6 +99,9 @@ class Harness:
         cfg = _invariance_config(entry, spec, np.zeros(self.n))
         if settings:
             cfg["controller"] = {**cfg.get("controller", {}), **settings}
+        # the look-ahead times (invariance.control.lookahead): the default of the runner for every file that
+        # does not name its own (the thesis's experiments name none, lookahead: []); []: none
+        cfg["lookahead"] = list(DEFAULT_LOOKAHEAD if lookahead is None else lookahead)
         ctl = controller_from_config(self.model, cfg)
         self.ev, self.settings = ctl.ev, ctl.s
         self.nom = dict(cfg["nominal"])
@@ -125,7 +132,7 @@ class Harness:
             x_tool = self.ev.motion.evaluate(q0, dq0).positions[self.point]
             xo, vo = x_tool + d0 * e, -v * e
             vals = self.ev.evaluate(q0, dq0, [ObjectState(xo, vo)])
-            if np.all(vals.y[vals.kind == CART] < 0):
+            if np.all(vals.y[(vals.kind == CART) & self.ev.real] < 0):  # the object's rows (not its look-ahead)
                 return q0, xo, vo, v, d0
         raise RuntimeError(f"start {k}: no safe start in 1000 draws")
 
@@ -145,9 +152,9 @@ class Harness:
             t = i * dt
             obj = ObjectState(xo0 + vo * t, vo)
             u, info = ctl.step(q, dq, [obj], t)
-            y, kind = info.y, info.kind
-            yr = float(np.max(y[kind == CART]))
-            prep = kind == PREP
+            y, kind, real = info.y, info.kind, self.ev.real  # real: the object's rows, not its look-ahead copies
+            yr = float(np.max(y[(kind == CART) & real]))
+            prep = (kind == PREP) & real
             yp = float(np.max(y[prep])) if prep.any() else np.nan
             if yr > ex_r:
                 ex_r = yr
@@ -174,9 +181,10 @@ class Harness:
 
 def run_starts(n: int = 100, seed: int = 0, experiment: str = "indy7_invariance_safe", preparatory: bool = True,
                duration: float = 2.0, settings: dict | None = None, progress: bool = False,
-               joint_limits: bool = True) -> list[StartResult]:
+               joint_limits: bool = True, lookahead: list | None = None) -> list[StartResult]:
     """Starts 0..n-1 of ``seed`` (module docstring)."""
-    h = Harness(experiment, preparatory, duration=duration, settings=settings, joint_limits=joint_limits)
+    h = Harness(experiment, preparatory, duration=duration, settings=settings, joint_limits=joint_limits,
+                lookahead=lookahead)
     out = []
     t0 = time.perf_counter()
     for k in range(n):
@@ -215,15 +223,19 @@ def main(argv=None) -> int:
                     help="a controller setting, e.g. --set socp_keep_repulsive=false")
     ap.add_argument("--show", type=int, default=None, help="trace one start")
     ap.add_argument("--tol", type=float, default=1e-3)
+    ap.add_argument("--lookahead", default=None, metavar="T1,T2,...",
+                    help="the look-ahead times [s] (invariance.control.lookahead); 'none': without (the thesis's "
+                         "rows, as the experiment files run them); default: the runner's default, 0.4")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="the controller without the robot's joint limits (the runner gives them)")
     a = ap.parse_args(argv)
     import yaml
 
     settings = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in a.set)}
+    look = None if a.lookahead is None else [] if a.lookahead == "none" else [float(t) for t in a.lookahead.split(",")]
     if a.show is not None:
         h = Harness(a.experiment, not a.no_preparatory, duration=a.duration, settings=settings,
-                    joint_limits=not a.no_joint_limits)
+                    joint_limits=not a.no_joint_limits, lookahead=look)
         res, rows = h.run(a.seed, a.show, trace=True)
         last = None
         for i, mode, yr, yp, label, flags in rows:
@@ -234,7 +246,7 @@ def main(argv=None) -> int:
         return 0
     t0 = time.perf_counter()
     res = run_starts(a.n, a.seed, a.experiment, not a.no_preparatory, a.duration, settings, progress=True,
-                     joint_limits=not a.no_joint_limits)
+                     joint_limits=not a.no_joint_limits, lookahead=look)
     el = time.perf_counter() - t0
     s = summary(res, a.tol)
     for r in res:

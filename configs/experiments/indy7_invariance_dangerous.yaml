@@ -18,6 +18,8 @@ objects:
 controller_defaults:
   type: invariance
   invariance:
+    # the thesis's rows: no look-ahead copies of the ball (invariance.control.lookahead; README)
+    lookahead: []
     constraints:
       - type: danger_field  # the kinetostatic danger field (5.4.31)
         k1: 0.15  # static safety distance: h_r = k1/‖x‖ ≤ 1 keeps ‖x‖ ≥ 0.15 m from the centre

@@ -109,11 +109,19 @@ class ConstraintValues:
 class ConstraintSet:
     """Assignment of constraints to control points and objects of one robot model."""
 
-    def __init__(self, model, points: Sequence[ControlPoint], n_objects: int = 1):
+    def __init__(self, model, points: Sequence[ControlPoint], n_objects: int = 1, lookahead=()):
+        """``n_objects`` real objects; ``lookahead``: times τ [s] at which every object's predicted copy
+        gets the same rows (:mod:`invariance.control.lookahead`). ``n_objects`` is then the number of
+        object *slots*, K (1 + L) (``n_real``: K); the rows of :meth:`add` with ``objects=`` include the
+        copies of the objects selected, explicit ``pairs=`` name slots."""
+        from invariance.control.lookahead import lookahead_times
+
         self.model = model
         self.points = tuple(points)
         self.n = model.nv
-        self.n_objects = int(n_objects)
+        self.lookahead = lookahead_times(lookahead)
+        self.n_real = int(n_objects)
+        self.n_objects = self.n_real * (1 + len(self.lookahead))
         self.entries: list[_Entry] = []
         ControlPointSet(model, self.points)  # validates the points now
 
@@ -156,7 +164,11 @@ class ConstraintSet:
             O = self._index(pp[:, 1], [], self.n_objects, "object")
         else:
             pi = self._index(points, names, len(self.points), "control point")
-            oi = self._index(objects, [], self.n_objects, "object")
+            oi = self._index(objects, [], self.n_real, "object")
+            if self.lookahead:  # the selected objects' copies too (lookahead.copies)
+                from invariance.control.lookahead import copies
+
+                oi = np.array(copies(oi, self.lookahead, self.n_real), dtype=int)
             P, O = np.meshgrid(pi, oi, indexing="ij")
             P, O = P.ravel(), O.ravel()
         if isinstance(constraint, PreparatoryConstraint):
@@ -261,6 +273,10 @@ class ConstraintEvaluator:
         self.kind = np.array(kinds, dtype=int)
         self.m = len(rows)
         self.partner = self._partners()
+        # rows of the real objects and joints (False: a look-ahead copy's, invariance.control.lookahead)
+        self.real = np.array([r.object < max(cset.n_real, 1) for r in rows], dtype=bool)
+        self._taus = cset.lookahead
+        self._K_real = max(cset.n_real, 1) if cset.lookahead else max(cset.n_objects, 1)  # objects given per step
         self._kernel = None
         self._ro_set = False  # clearance radii written into the kernel's buffer (reset to 0 when dropped)
         self._P, self._K = len(cset.points), max(cset.n_objects, 1)
@@ -362,7 +378,9 @@ class ConstraintEvaluator:
 
         q, q̇ must have shape (n,) (:class:`~invariance.errors.InputShapeError` otherwise, never
         broadcast). ``objects``: the states of the set's objects (at least ``n_objects``; extra ones are
-        ignored); None or empty puts them far away (their rows inactive). ``clearance``: None (x to the
+        ignored; a set with a look-ahead takes the K real objects and appends their copies,
+        :func:`~invariance.control.lookahead.expand`); None or empty puts them far away (their rows inactive).
+        ``clearance``: None (x to the
         objects' positions) or the clearance radii r [m], (K,) per object (e.g.
         :func:`~invariance.constraints.clearance.object_radii`) or (P, K) per (point, object): x from the
         objects' surfaces (:mod:`invariance.constraints.clearance`)."""
@@ -376,6 +394,10 @@ class ConstraintEvaluator:
             raise InputShapeError(bad, (n,), sq if bad == "q" else sdq, "ConstraintEvaluator.evaluate")
         ro = self._clearance(clearance)
         if self._kernel is None:
+            if self._taus and objects:  # the first K objects are the real ones: their copies appended
+                from invariance.control.lookahead import expand
+
+                objects = expand(objects, self._taus, self.cset.n_real)
             return self._evaluate_pairs(q, dq, objects, input, ro)
         k, m = self._kernel, self.m
         if ro is not None or self._ro_set:
@@ -388,11 +410,22 @@ class ConstraintEvaluator:
             q = np.asarray(q, float)
             k.Minv[...] = pin.computeMinverse(model, data, q)
             k.C[...] = pin.computeCoriolisMatrix(model, data, q, np.asarray(dq, float))
-        if objects and len(objects) >= k.K:  # written in place (object_arrays without its three arrays)
+        Kr = self._K_real
+        if objects and len(objects) >= Kr:  # written in place (object_arrays without its three arrays)
             xo, vo, ao = k.xo, k.vo, k.ao
-            for i in range(k.K):
+            for i in range(Kr):
                 o = objects[i]
                 xo[i], vo[i], ao[i] = o.position, o.velocity, o.acceleration
+            for j, t in enumerate(self._taus):  # the look-ahead copies (lookahead.predicted), in the slots
+                s = slice(Kr * (j + 1), Kr * (j + 2))
+                np.multiply(vo[:Kr], t, out=xo[s])
+                xo[s] += xo[:Kr]
+                xo[s] += (0.5 * t * t) * ao[:Kr]
+                np.multiply(ao[:Kr], t, out=vo[s])
+                vo[s] += vo[:Kr]
+                ao[s] = ao[:Kr]
+        elif objects:
+            object_arrays(objects, Kr)  # raises: fewer objects than the set has
         else:
             k.xo[...], k.vo[...], k.ao[...] = object_arrays(objects, k.K)
         out = k.compiled.call_buffer().copy()

@@ -3,6 +3,7 @@
     cfg = {
         "points": [{"frame": "tool", "name": "tool"}, {"link": 4, "offset": [0, 0, 0.05]}],
         "n_objects": 1,
+        "lookahead": [0.4],        # [s] the objects' predicted copies (invariance.control.lookahead); []: none
         "constraints": [
             {"type": "danger_field", "k1": 0.05, "k2": 0.05, "gamma": 1.0, "threshold": 1.0,
              "points": "all", "objects": "all",
@@ -36,6 +37,7 @@ from invariance.constraints.joint_limits import joint_position_limits, joint_vel
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.control.invariance_control import InvarianceController, InvarianceSettings
 from invariance.control.joint_box import JointLimits
+from invariance.control.lookahead import DEFAULT_LOOKAHEAD, copies, lookahead_times, slots
 from invariance.control.nominal import PDNominal
 from invariance.control.whole_body_invariance import body_pairs, body_points, per_link
 from invariance.errors import ConfigurationError
@@ -51,12 +53,14 @@ def constraint_set_from_config(model, cfg: dict, body: WholeBody | None = None) 
     """The :class:`ConstraintSet` of a plain dict (module docstring; ``body``: whole-body mode); unknown
     types raise ConfigurationError."""
     K = int(cfg.get("n_objects", 1))
+    taus = lookahead_times(cfg.get("lookahead", DEFAULT_LOOKAHEAD))
+    S = slots(K, taus) if taus else K  # object slots: the objects and their look-ahead copies
     if body is None:
         pts = [ControlPoint(frame=p.get("frame"), link=p.get("link"), offset=tuple(p.get("offset", (0.0, 0.0, 0.0))),
                             name=p.get("name", p.get("frame") or f"link{p.get('link')}")) for p in cfg["points"]]
     else:
-        pts = body_points(body, K)
-    cs = ConstraintSet(model, pts, K)
+        pts = body_points(body, S)
+    cs = ConstraintSet(model, pts, K, lookahead=taus)
     for i, c in enumerate(cfg.get("constraints", [])):
         kind = c.get("type")
         args = {k: v for k, v in c.items() if k not in _SELECT}
@@ -69,7 +73,7 @@ def constraint_set_from_config(model, cfg: dict, body: WholeBody | None = None) 
                     if c.get("points") not in (None, "all"):
                         raise ConfigurationError(f"constraints[{i}] ({kind}): points {c['points']!r} with whole_body: "
                                                  "every link is protected (leave points out)")
-                    where = dict(pairs=body_pairs(body, K, c.get("objects")))
+                    where = dict(pairs=body_pairs(body, S, copies(c.get("objects"), taus, K)))
                 cs.add(con, **where)
                 if c.get("preparatory"):
                     prep = dict(c["preparatory"])
@@ -77,7 +81,7 @@ def constraint_set_from_config(model, cfg: dict, body: WholeBody | None = None) 
                     pc = PreparatoryConstraint(con, lam_tar=float(lam.max()) if lam.size else 1.0, **prep)
                     cs.add(pc, **where)
                     if lam.ndim:  # one value per control point (per link with body): per pair
-                        per_point = _per_point(lam, body, K, len(pts), i)
+                        per_point = _per_point(lam, body, S, len(pts), i)
                         cs.set_param(pc.name, lam_tar=per_point[cs.entries[-1].points])
             elif kind == "joint_position_limits":
                 cs.add(joint_position_limits(**args))

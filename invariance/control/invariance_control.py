@@ -82,6 +82,11 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    relaxed QP gave up in one safe start, but on the approach sweep it lost the preparatory action
    where it mattered: 4 newly colliding whole-body scenarios of 614, 1 newly avoiding.)
 
+Look-ahead rows (a constraint set built with ``lookahead``, :mod:`invariance.control.lookahead`; the
+experiment runner's default 0.4 s): the rows of every object's predicted copy are rows of the steps
+above like the object's own; a correction relaxed with copy rows among its rows is solved once more on
+the other rows alone (flag ``lookahead_yields``): the copies give way to the real rows.
+
 Compiled decision (setting ``compiled_decision``, default on): steps 2.-5. up to the QP's rows run as
 one C call (:mod:`invariance.control.decision_kernel`) on the rows the constraint kernel just wrote,
 the QP chain and the re-check of 5. after it; a state it does not decide (a non-finite row, an object
@@ -181,6 +186,7 @@ from invariance.constraints.design import ConstraintKind
 from invariance.control.decision_kernel import DELEGATE, NOMINAL, UNCONTROLLABLE
 from invariance.control.joint_box import JointLimitBox, JointLimits
 from invariance.control.joint_weights import JointLimitWeights
+from invariance.control.lookahead import expand
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
 from invariance.control.qp import (
     ClarabelCorrection,
@@ -295,6 +301,7 @@ class InvarianceInfo:
     u_nom: np.ndarray
     kind: np.ndarray | None = None
     detail: str = ""
+    real: np.ndarray | None = None  # the rows of the real objects and joints (False: look-ahead copies); None: all
 
     @property
     def label(self) -> str:
@@ -311,9 +318,13 @@ class InvarianceInfo:
                      "flags": list(self.flags)}
         y = np.asarray(self.y, float)
         if self.kind is not None and y.size == len(self.kind):
-            rep, prep = y[self.kind == CART], y[self.kind == PREP]
+            real = self.real if self.real is not None and len(self.real) == y.size else np.ones(y.size, bool)
+            rep, prep = y[(self.kind == CART) & real], y[(self.kind == PREP) & real]
             out["y_r"] = float(rep.max()) if rep.size else np.nan
             out["y_p"] = float(prep.max()) if prep.size else np.nan
+            if not real.all():  # the look-ahead copies' repulsive rows
+                ahead = y[(self.kind == CART) & ~real]
+                out["y_r_ahead"] = float(ahead.max()) if ahead.size else np.nan
         return out
 
 
@@ -398,7 +409,10 @@ class InvarianceController:
         self._dq_last = np.zeros(n)  # the last finite q̇ (the brake of a sensor fault)
         self._pred: np.ndarray | None = None  # ŷ⁺ = y + T ẏ(U) of the last step (the sampled-data margin)
         cset = getattr(evaluator, "cset", None)
-        self._n_objects = getattr(cset, "n_objects", None)  # the objects the rows use (extra ones are ignored)
+        self._n_objects = getattr(cset, "n_objects", None)  # the object slots the rows use (extra objects are ignored)
+        self._taus = tuple(getattr(cset, "lookahead", ()))  # look-ahead copies of the objects (lookahead.py)
+        self._n_real = getattr(cset, "n_real", self._n_objects)  # the real objects among the slots
+        self._real = getattr(evaluator, "real", None)  # their rows (and the joints'); None: every row
         self._last_geometry: tuple | None = None  # (point motion, objects) of the last step without contact
         self.body = body  # whole-body mode: the points are moved to the witness points every step
         self._placement = None
@@ -440,6 +454,13 @@ class InvarianceController:
         """The box's centre and half-widths (:meth:`_box_products`; NaN where a bound is infinite, unused then)."""
         with np.errstate(invalid="ignore"):
             self._mid, self._half = 0.5 * (lb + ub), 0.5 * (ub - lb)
+
+    def _slots(self, objects):
+        """The objects of the constraint set's slots: the real ones and their look-ahead copies
+        (:mod:`invariance.control.lookahead`; the objects as given without a look-ahead)."""
+        if not self._taus or not objects:
+            return objects
+        return expand(objects, self._taus, self._n_real)
 
     def _clearance(self, objects):
         """The clearance radii of this step's rows (None: x to the objects' positions; settings'
@@ -555,9 +576,12 @@ class InvarianceController:
             elif self.lb is not self._lb0:  # back to the fixed box
                 self._set_box(self._lb0, self._ub0)
         try:
+            # the look-ahead copies' states, where the witnesses or the radii need them (the evaluator writes
+            # its own into its buffers; the decision expands only where it needs positions)
+            slots = self._slots(objects) if self._placement is not None or self.s.object_size else objects
             if self._placement is not None:  # whole-body mode: each link's witness points (coal)
-                self._placement.place(q, objects)
-            ro = self._clearance(objects)  # passed only when there is one (evaluators without it keep working)
+                self._placement.place(q, slots)
+            ro = self._clearance(slots)  # passed only when there is one (evaluators without it keep working)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
             if self._dk is not None:  # (built only for U = q̈)
                 self._dk.take()  # the rows for the compiled decision, before the nominal controller runs
@@ -584,7 +608,7 @@ class InvarianceController:
         self._predict(vals, u)
         t2 = time.perf_counter()
         return u, InvarianceInfo(mode, solver, status, tuple(flags), active, prow, tsol, t1 - t0, t2 - t0, vals.y,
-                                 u_nom, vals.kind, detail)
+                                 u_nom, vals.kind, detail, self._real)
 
     def _sensor_fault(self, dq, bad, t0):
         """U = clip(-k_brake q̇_last, lb, ub): q̇ if finite, else the last finite q̇ (0 if none)."""
@@ -647,8 +671,9 @@ class InvarianceController:
         """Unit direction from object o to point p of the last step without contact (the
         UNDEFINED rule's (-1, 0, 0) if there is none or it is shorter than CONTACT_DISTANCE)."""
         last = self._last_geometry
-        if last is not None and last[0] is not None and 0 <= o < len(last[1]):
-            x = np.asarray(last[0].positions[p], float) - last[1][o].position
+        objs = self._slots(list(last[1])) if last is not None and self._taus and last[1] else (last[1] if last else ())
+        if last is not None and last[0] is not None and 0 <= o < len(objs):
+            x = np.asarray(last[0].positions[p], float) - objs[o].position
             r = float(np.linalg.norm(x))
             if np.isfinite(r) and r > CONTACT_DISTANCE:
                 return x / r
@@ -688,7 +713,11 @@ class InvarianceController:
         """:meth:`_decide` through the compiled decision (:mod:`invariance.control.decision_kernel`): its
         rows go to the QP chain of :meth:`_correct`; a state it does not decide goes to :meth:`_decide`."""
         dk = self._dk
-        code = dk.decide(u_nom, len(objects) if objects else 0, self._pred)
+        present = len(objects) if objects else 0
+        # with the real objects given (the evaluation checked them) the copies' slots are filled too
+        if present and self._taus and self._n_objects:
+            present = int(self._n_objects)
+        code = dk.decide(u_nom, present, self._pred)
         if code == DELEGATE:
             return self._decide(vals, u_nom, q, dq, objects, flags)
         if dk.flag_bits:
@@ -708,7 +737,32 @@ class InvarianceController:
                 r2 = self._correct(u_nom, dk.AI[:k2], dk.bI[:k2], flags)
                 if r2.u is not None and all_finite(r2.u):
                     r = r2
+        if r.status == SolveStatus.RELAXED and self._taus:
+            r = self._real_rows_first(r, vals, idx, dk.c, u_nom, flags)
         return r.u, Mode.CORRECTIVE, r.solver, (r.status, r.detail), idx, -1, r.solve_time
+
+    def _real_rows_first(self, r: QPResult, vals: ConstraintValues, idx, c, u_nom, flags) -> QPResult:
+        """A correction relaxed because its rows exclude each other, with rows of look-ahead copies among
+        them (:mod:`invariance.control.lookahead`): solved once more on the real objects' (and the joints')
+        rows of ``idx`` alone, with their rates c; that answer replaces the relaxed one (flag
+        ``lookahead_yields``). The copies anticipate, the real rows carry the guarantee: where both
+        cannot hold, the copies give way (a copy first seen deep inside the arm would otherwise dominate
+        the least-violation QP, its rate -y/T being the largest)."""
+        if self._real is None:
+            return r
+        real = self._real[idx]
+        if real.all() or not real.any():
+            return r
+        keep = idx[real]
+        AI, bI = vals.A[keep], vals.b[keep] + c[keep]
+        nz = self._nonzero_rows(AI, bI)
+        if not nz.any():
+            return r
+        r2 = self._correct(u_nom, AI[nz], bI[nz], flags)
+        if r2.u is None or not all_finite(r2.u):
+            return r
+        flags.append("lookahead_yields")
+        return r2
 
     def _decide(self, vals: ConstraintValues, u_nom, q, dq, objects, flags):
         """Steps 2.-5. of the module docstring: (U, mode, solver, status, active rows, prep row, solve time).
@@ -721,6 +775,8 @@ class InvarianceController:
         is in. (The tests step it in lockstep with the plain numpy version of the same steps it
         replaced, tests/invariance/control/decide_oracle.py, bit for bit.)"""
         y, A, b, kind = vals.y, vals.A, vals.b, vals.kind
+        if self._taus and objects:  # the slots' states: the contact checks below index them by the rows' objects
+            objects = self._slots(objects)
         is_prep, not_prep, is_cart, has_prep, p_idx, p_has, p_none = self._row_masks(kind, vals.partner)
         ydot = A.dot(u_nom) - b  # (ndarray.dot: the same BLAS call as @, 0.7 µs less on small arrays)
         # a finite sum means every ẏ and y is finite (a finite ẏ: a finite row of A and a finite b;
@@ -851,6 +907,8 @@ class InvarianceController:
                 r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
+        if r.status == SolveStatus.RELAXED and self._taus:
+            r = self._real_rows_first(r, vals, idx, c, u_nom, flags)
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
 
     def _predict(self, vals: ConstraintValues, u) -> None:

@@ -24,7 +24,9 @@ def test_controller_from_dict_runs_and_matches_structure():
         "nominal": {"type": "pd", "q_ref": [0.3, 1.2], "kp": 4.0, "kd": 4.0},
     }
     ctl = controller_from_config(model, cfg)
-    assert ctl.ev.m == 4 + 4 + 1 + 4
+    # every Cartesian row also for each object's look-ahead copy (the default, invariance.control.lookahead)
+    assert ctl.ev.m == 2 * (4 + 4 + 1) + 4
+    assert controller_from_config(model, {**cfg, "lookahead": []}).ev.m == 4 + 4 + 1 + 4
     u, info = ctl.step(np.array([0.3, 1.2]), np.zeros(2),
                        ObjectState.many(np.array([[2.0, 2.0, 0.0], [-2.0, 1.0, 0.0]])))
     assert info.mode == Mode.NOMINAL and np.allclose(u, 0.0)

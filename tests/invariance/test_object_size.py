@@ -195,7 +195,7 @@ def test_the_controller_setting_object_size(indy):
         ys = {}
         for size in (None, False, True):
             ctl_cfg = {"accel_lower": -40.0, "accel_upper": 40.0} | ({} if size is None else {"object_size": size})
-            cfg = {"n_objects": 1, "points": [{"frame": "tool"}],
+            cfg = {"n_objects": 1, "points": [{"frame": "tool"}], "lookahead": [],  # the ball's own rows only
                    "constraints": [{"type": "danger_field", "k1": 0.15, "k2": 0.05}],
                    "controller": ctl_cfg, "nominal": {"q_ref": q0, "kp": 4.0, "kd": 4.0}}
             ctl = controller_from_config(model, cfg, body=b)

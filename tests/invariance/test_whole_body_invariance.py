@@ -255,16 +255,20 @@ def _cfg(**prep):
 
 
 def test_config_whole_body(indy):
-    """controller_from_config(body=): the L moving points (one object), λ_tar per link, the errors."""
+    """controller_from_config(body=): the L moving points per object slot (one object and its look-ahead
+    copy, the default), λ_tar per link, the errors."""
     _, model, _ = indy
     body = WholeBody.from_robot(assemble("indy7"), model, max_objects=1)
     L = len(body)
     ctl = controller_from_config(model, _cfg(lam_tar=list(np.arange(1.0, L + 1))), body=body)
-    assert len(ctl.ev.cset.points) == L and ctl.ev.m == 2 * L
+    assert len(ctl.ev.cset.points) == 2 * L and ctl.ev.m == 4 * L  # slots: the object and its copy
     prep = ctl.ev.cset.entries[1]
-    np.testing.assert_array_equal(prep.params[:, prep.constraint.repulsive.n_params + 1], np.arange(1.0, L + 1))
+    np.testing.assert_array_equal(prep.params[:, prep.constraint.repulsive.n_params + 1],
+                                  np.repeat(np.arange(1.0, L + 1), 2))
     u, info = ctl.step(Q0, np.zeros(6), [ObjectState(np.array([0.4, 0.0, 0.8]), radius=0.05)])
-    assert np.isfinite(u).all() and info.y.shape == (2 * L,)
+    assert np.isfinite(u).all() and info.y.shape == (4 * L,)
+    one = controller_from_config(model, {**_cfg(), "lookahead": []}, body=body)
+    assert len(one.ev.cset.points) == L and one.ev.m == 2 * L
     with pytest.raises(ConfigurationError, match="3 values for %d links" % L):
         constraint_set_from_config(model, _cfg(lam_tar=[1.0, 2.0, 3.0]), body=body)
     with pytest.raises(ConfigurationError, match="2 values for 1 control points"):

@@ -9,7 +9,9 @@ starts 0.22 s before contact and the ball hits the elbow (min distance -7.6 mm);
 preparatory takeover (``prep_horizon: auto``, 0.28 s at 40 rad/s²) it starts at first sight and the
 arm keeps 48 mm. Both with x to the ball's centre (``object_size: false``, the default); with x from
 its surface (``object_size: true``: the ball's radius and the tracker's margin in the rows) the danger rows act earlier:
-the thesis's rule keeps 24 mm, the takeover 39 mm.
+the thesis's rule keeps 24 mm, the takeover 39 mm. All of these without the look-ahead rows
+(``lookahead: []``); with them (the default, invariance.control.lookahead) the arm keeps 70 mm with the
+thesis's rule as well.
 """
 from __future__ import annotations
 
@@ -23,9 +25,11 @@ from sim.sweep_scenarios import scenario
 LABEL = "invariance + preparatory"
 
 
-def _experiment(k: int, horizon, object_size: bool = True) -> Experiment:
+def _experiment(k: int, horizon, object_size: bool = True, lookahead=None) -> Experiment:
     data = dict(scenario(load_sweep("approach"), k).data)
     ctl = next(c for c in data["controllers"] if c["label"] == LABEL)
+    if lookahead is not None:  # None: the default look-ahead rows (invariance.control.lookahead)
+        ctl["invariance"]["lookahead"] = lookahead
     ctl["invariance"]["controller"]["prep_horizon"] = horizon
     ctl["invariance"]["controller"]["object_size"] = object_size
     data["controllers"] = [ctl]
@@ -39,10 +43,13 @@ def test_scenario_132_is_a_singular_approach_toward_cp3():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("horizon, object_size, collides", [(0.0, False, True), ("auto", False, False),
-                                                           ("auto", True, False)])
-def test_scenario_132_needs_the_preparatory_takeover(horizon, object_size, collides):
-    m = _experiment(132, horizon, object_size).run().metrics[LABEL]
+@pytest.mark.parametrize("horizon, object_size, lookahead, collides", [
+    (0.0, False, [], True), ("auto", False, [], False), ("auto", True, [], False),
+    (0.0, False, None, False), ("auto", False, None, False)])
+def test_scenario_132_needs_the_preparatory_takeover(horizon, object_size, lookahead, collides):
+    """With the thesis's rows (``lookahead: []``) the takeover decides it; with the look-ahead rows (the
+    default) the arm keeps off with the thesis's one-step rule too (measured 70 mm)."""
+    m = _experiment(132, horizon, object_size, lookahead).run().metrics[LABEL]
     assert m["collision"] is collides, m
     if not collides:
         assert m["min_distance"] > 0.03

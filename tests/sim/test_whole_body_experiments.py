@@ -84,16 +84,18 @@ def test_a_forearm_run_whole_body():
     assert "cp_distance_link6" in a and np.nanmin(a["cp_distance_link6"]) > 0.03
 
 
-INV = ("{label: %s, type: invariance, whole_body: %s, invariance: {constraints: [{type: danger_field, k1: 0.15, "
-       "k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0, preparatory: {k: 0.0, lam_tar: %s, threshold: 0.3}}], "
+INV = ("{label: %s, type: invariance, whole_body: %s, invariance: {lookahead: [], "
+       "constraints: [{type: danger_field, k1: 0.15, k2: 0.05, gamma: 1.0, eps: 0.001, threshold: 1.0, "
+       "preparatory: {k: 0.0, lam_tar: %s, threshold: 0.3}}], "
        "controller: {solver: osqp, socp_radius: 20.0, accel_lower: -40.0, accel_upper: 40.0, use_preparatory: %s, "
        "object_size: true}, "
        "nominal: {q_ref: q0, kp: 4.0, kd: 4.0}}}")
 
 
 def _invariance(prep: str = "false", lam: str = "1.0") -> str:
-    """The invariance controller of the shipped indy7_invariance_* experiments on the control points
-    and on the whole body, side by side, with x from the ball's surface (``object_size: true``)."""
+    """The invariance controller of the shipped indy7_invariance_* experiments (the thesis's rows, no
+    look-ahead copies) on the control points and on the whole body, side by side, with x from the
+    ball's surface (``object_size: true``)."""
     return f"controllers=[{INV % ('fixed', 'false', lam, prep)}, {INV % ('whole', 'true', lam, prep)}]"
 
 

@@ -23,7 +23,8 @@ def test_symbolic_rows_are_the_evaluators():
         dq, xo, vo = rng.normal(size=h.n), rng.normal(size=3) * 0.5, rng.normal(size=3)
         vals = h.ev.evaluate(q, dq, [ObjectState(xo, vo)])
         y = np.asarray(o._y(q, dq, xo, vo)).ravel()
-        np.testing.assert_allclose(y, vals.y[vals.kind == load_tool("invariance_starts").CART], rtol=1e-9, atol=1e-9)
+        real = (vals.kind == load_tool("invariance_starts").CART) & h.ev.real  # not the look-ahead copies' rows
+        np.testing.assert_allclose(y, vals.y[real], rtol=1e-9, atol=1e-9)
 
 
 def test_the_lost_start_107_has_an_escape_and_a_too_fast_object_none():

@@ -123,7 +123,7 @@ def test_weights_keep_a_fleeing_arm_off_its_limits():
     from ...tool_modules import load_tool
 
     Harness = load_tool("invariance_starts").Harness
-    on = Harness().run(7, 107)
-    off = Harness(settings={"joint_limit_weights": False}).run(7, 107)
+    on = Harness(lookahead=[]).run(7, 107)  # the weights alone (the look-ahead rows: test_lookahead.py)
+    off = Harness(settings={"joint_limit_weights": False}, lookahead=[]).run(7, 107)
     assert off.excess_r > 1.0
     assert on.excess_r <= 1e-3

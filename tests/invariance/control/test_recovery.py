@@ -126,9 +126,11 @@ def test_random_safe_starts_fast():
 @pytest.mark.slow
 def test_random_safe_starts_100():
     tool = _tool()
-    # the controller's rule itself, without the robot's joint limits (the tool's --no-joint-limits): with
-    # them 13 of these 100 starts leave, every one bound-limited (README, issue 13's open failure classes)
-    res = tool.run_starts(100, seed=0, joint_limits=False)
+    # the controller's rule itself, without the robot's joint limits (the tool's --no-joint-limits) and
+    # without the look-ahead rows (the thesis's rows; with them 2 of these 100 leave, both bound-limited:
+    # README): with the joint limits 10 of these 100 starts leave, every one bound-limited (README, issue
+    # 13's open failure classes)
+    res = tool.run_starts(100, seed=0, joint_limits=False, lookahead=[])
     s = tool.summary(res)
     # start 69 (0.81 m/s from 0.40 m) is bound-limited: once out, no |q̈| ≤ 40 rad/s² holds the row
     # (rate_capped_by_bounds); every other start stays within 1e-3 of its threshold
