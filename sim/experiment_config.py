@@ -343,7 +343,7 @@ class InvarianceSpec(_Strict):
     """The ``invariance:`` mapping of a controller of type invariance (validated at load time)."""
 
     constraints: list[ConstraintEntry] = Field(default_factory=list)
-    # [s] the objects' predicted copies whose rows the set also holds (invariance.control.lookahead);
+    # [s] the objects' predicted copies whose rows the set also holds (invariance.constraints.lookahead);
     # absent: its DEFAULT_LOOKAHEAD, []: none (the thesis's rows)
     lookahead: Optional[list[Annotated[Finite, Gt(0), Le(MAX_DURATION)]]] = None
     controller: InvarianceSettingsSpec = Field(default_factory=InvarianceSettingsSpec)

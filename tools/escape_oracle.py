@@ -83,7 +83,7 @@ class EscapeOracle:
             if not isinstance(c, CartesianConstraint):
                 continue
             for pt, ob, par in zip(e.points, e.objects, e.params):
-                if ob >= 1:  # a look-ahead copy's row (invariance.control.lookahead): the object's own rows only
+                if ob >= 1:  # a look-ahead copy's row (invariance.constraints.lookahead): the object's own rows only
                     continue
                 x = pos[int(pt)]
                 xd = ca.jtimes(x, q, dq)

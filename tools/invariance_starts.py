@@ -12,7 +12,7 @@ from a uniformly random direction e, flying at speed v ∈ [0.1, 1] m/s straight
 initial position (arrival time d0/v ∈ [0.3, 1.5] s), redrawn until the start is safe: every
 repulsive row has y = h - threshold < 0. The controller is the experiment's invariance
 controller entry (the one with the preparatory constraint unless ``--no-preparatory``) with the
-runner's default look-ahead rows (invariance.control.lookahead, 0.4 s; ``--lookahead none``: the
+runner's default look-ahead rows (invariance.constraints.lookahead, 0.4 s; ``--lookahead none``: the
 thesis's rows, as the experiment file itself runs them), nominal
 PD back to q0, given the robot's joint limits (positions and speeds, as the experiment runner gives
 them: the joint limits' box of :mod:`invariance.control.joint_box`; ``--no-joint-limits``: without
@@ -42,10 +42,10 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from invariance.constraints.design import ConstraintKind
+from invariance.constraints.lookahead import DEFAULT_LOOKAHEAD
 from invariance.control.invariance_config import controller_from_config
 from invariance.control.invariance_control import InvarianceController, Mode
 from invariance.control.joint_box import JointLimits
-from invariance.control.lookahead import DEFAULT_LOOKAHEAD
 from invariance.control.nominal import PDNominal
 from invariance.objects import ObjectState
 
@@ -99,7 +99,7 @@ class Harness:
         cfg = _invariance_config(entry, spec, np.zeros(self.n))
         if settings:
             cfg["controller"] = {**cfg.get("controller", {}), **settings}
-        # the look-ahead times (invariance.control.lookahead): the default of the runner for every file that
+        # the look-ahead times (invariance.constraints.lookahead): the default of the runner for every file that
         # does not name its own (the thesis's experiments name none, lookahead: []); []: none
         cfg["lookahead"] = list(DEFAULT_LOOKAHEAD if lookahead is None else lookahead)
         ctl = controller_from_config(self.model, cfg)
@@ -224,7 +224,7 @@ def main(argv=None) -> int:
     ap.add_argument("--show", type=int, default=None, help="trace one start")
     ap.add_argument("--tol", type=float, default=1e-3)
     ap.add_argument("--lookahead", default=None, metavar="T1,T2,...",
-                    help="the look-ahead times [s] (invariance.control.lookahead); 'none': without (the thesis's "
+                    help="the look-ahead times [s] (invariance.constraints.lookahead); 'none': without (the thesis's "
                          "rows, as the experiment files run them); default: the runner's default, 0.4")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="the controller without the robot's joint limits (the runner gives them)")

@@ -18,7 +18,7 @@ objects:
 controller_defaults:
   type: invariance
   invariance:
-    # the thesis's rows: no look-ahead copies of the ball (invariance.control.lookahead; README)
+    # the thesis's rows: no look-ahead copies of the ball (invariance.constraints.lookahead; README)
     lookahead: []
     constraints:
       - type: danger_field  # the kinetostatic danger field (5.4.31)

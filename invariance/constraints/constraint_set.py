@@ -30,6 +30,7 @@ import pinocchio as pin
 from invariance.codegen.compiler import CompiledFunction
 from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import CartesianConstraint, Constraint, ConstraintKind, JointConstraint
+from invariance.constraints.lookahead import copies, fill_copies, lookahead_times
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.errors import (
     ConfigurationError,
@@ -111,11 +112,9 @@ class ConstraintSet:
 
     def __init__(self, model, points: Sequence[ControlPoint], n_objects: int = 1, lookahead=()):
         """``n_objects`` real objects; ``lookahead``: times τ [s] at which every object's predicted copy
-        gets the same rows (:mod:`invariance.control.lookahead`). ``n_objects`` is then the number of
+        gets the same rows (:mod:`invariance.constraints.lookahead`). ``n_objects`` is then the number of
         object *slots*, K (1 + L) (``n_real``: K); the rows of :meth:`add` with ``objects=`` include the
         copies of the objects selected, explicit ``pairs=`` name slots."""
-        from invariance.control.lookahead import lookahead_times
-
         self.model = model
         self.points = tuple(points)
         self.n = model.nv
@@ -166,8 +165,6 @@ class ConstraintSet:
             pi = self._index(points, names, len(self.points), "control point")
             oi = self._index(objects, [], self.n_real, "object")
             if self.lookahead:  # the selected objects' copies too (lookahead.copies)
-                from invariance.control.lookahead import copies
-
                 oi = np.array(copies(oi, self.lookahead, self.n_real), dtype=int)
             P, O = np.meshgrid(pi, oi, indexing="ij")
             P, O = P.ravel(), O.ravel()
@@ -273,7 +270,7 @@ class ConstraintEvaluator:
         self.kind = np.array(kinds, dtype=int)
         self.m = len(rows)
         self.partner = self._partners()
-        # rows of the real objects and joints (False: a look-ahead copy's, invariance.control.lookahead)
+        # rows of the real objects and joints (False: a look-ahead copy's, invariance.constraints.lookahead)
         self.real = np.array([r.object < max(cset.n_real, 1) for r in rows], dtype=bool)
         self._taus = cset.lookahead
         self._K_real = max(cset.n_real, 1) if cset.lookahead else max(cset.n_objects, 1)  # objects given per step
@@ -379,7 +376,7 @@ class ConstraintEvaluator:
         q, q̇ must have shape (n,) (:class:`~invariance.errors.InputShapeError` otherwise, never
         broadcast). ``objects``: the states of the set's objects (at least ``n_objects``; extra ones are
         ignored; a set with a look-ahead takes the K real objects and appends their copies,
-        :func:`~invariance.control.lookahead.expand`); None or empty puts them far away (their rows inactive).
+        :func:`~invariance.constraints.lookahead.expand`); None or empty puts them far away (their rows inactive).
         ``clearance``: None (x to the
         objects' positions) or the clearance radii r [m], (K,) per object (e.g.
         :func:`~invariance.constraints.clearance.object_radii`) or (P, K) per (point, object): x from the
@@ -394,10 +391,6 @@ class ConstraintEvaluator:
             raise InputShapeError(bad, (n,), sq if bad == "q" else sdq, "ConstraintEvaluator.evaluate")
         ro = self._clearance(clearance)
         if self._kernel is None:
-            if self._taus and objects:  # the first K objects are the real ones: their copies appended
-                from invariance.control.lookahead import expand
-
-                objects = expand(objects, self._taus, self.cset.n_real)
             return self._evaluate_pairs(q, dq, objects, input, ro)
         k, m = self._kernel, self.m
         if ro is not None or self._ro_set:
@@ -410,24 +403,7 @@ class ConstraintEvaluator:
             q = np.asarray(q, float)
             k.Minv[...] = pin.computeMinverse(model, data, q)
             k.C[...] = pin.computeCoriolisMatrix(model, data, q, np.asarray(dq, float))
-        Kr = self._K_real
-        if objects and len(objects) >= Kr:  # written in place (object_arrays without its three arrays)
-            xo, vo, ao = k.xo, k.vo, k.ao
-            for i in range(Kr):
-                o = objects[i]
-                xo[i], vo[i], ao[i] = o.position, o.velocity, o.acceleration
-            for j, t in enumerate(self._taus):  # the look-ahead copies (lookahead.predicted), in the slots
-                s = slice(Kr * (j + 1), Kr * (j + 2))
-                np.multiply(vo[:Kr], t, out=xo[s])
-                xo[s] += xo[:Kr]
-                xo[s] += (0.5 * t * t) * ao[:Kr]
-                np.multiply(ao[:Kr], t, out=vo[s])
-                vo[s] += vo[:Kr]
-                ao[s] = ao[:Kr]
-        elif objects:
-            object_arrays(objects, Kr)  # raises: fewer objects than the set has
-        else:
-            k.xo[...], k.vo[...], k.ao[...] = object_arrays(objects, k.K)
+        self._write_objects(objects, k.xo, k.vo, k.ao)
         out = k.compiled.call_buffer().copy()
         mn = self._mn
         R = out[:mn].reshape(m, n + 2)
@@ -454,12 +430,29 @@ class ConstraintEvaluator:
             raise ConfigurationError(f"clearance radii must be finite and >= 0, got {np.asarray(clearance).tolist()}")
         return r
 
+    def _write_objects(self, objects, xo: np.ndarray, vo: np.ndarray, ao: np.ndarray) -> None:
+        """The slots' positions, velocities and accelerations (K, 3) in place: the first objects given
+        (:func:`object_arrays` without its three arrays), and with a look-ahead their copies
+        (:func:`~invariance.constraints.lookahead.fill_copies`); none given: far away."""
+        Kr = self._K_real
+        if objects and len(objects) >= Kr:
+            for i in range(Kr):
+                o = objects[i]
+                xo[i], vo[i], ao[i] = o.position, o.velocity, o.acceleration
+            if self._taus:
+                fill_copies(xo, vo, ao, Kr, self._taus)
+        elif objects:
+            object_arrays(objects, Kr)  # raises: fewer objects than the set has
+        else:
+            xo[...], vo[...], ao[...] = object_arrays(objects, len(xo))
+
     def _evaluate_pairs(self, q, dq, objects, input, ro=None) -> ConstraintValues:
         q = np.asarray(q, float)
         dq = np.asarray(dq, float)
         n = self.n
         st = self.motion.evaluate(q, dq)
-        xo, vo, ao = object_arrays(objects, max(self.cset.n_objects, 1))
+        xo, vo, ao = (np.empty((self._K, 3)) for _ in range(3))
+        self._write_objects(objects, xo, vo, ao)
         manip, repeated_pt = {}, {}
         for w, (pts, slot) in self._manip.items():
             W = Wdot = None

@@ -3,7 +3,7 @@
     cfg = {
         "points": [{"frame": "tool", "name": "tool"}, {"link": 4, "offset": [0, 0, 0.05]}],
         "n_objects": 1,
-        "lookahead": [0.4],        # [s] the objects' predicted copies (invariance.control.lookahead); []: none
+        "lookahead": [0.4],        # [s] the objects' predicted copies (invariance.constraints.lookahead); []: none
         "constraints": [
             {"type": "danger_field", "k1": 0.05, "k2": 0.05, "gamma": 1.0, "threshold": 1.0,
              "points": "all", "objects": "all",
@@ -34,10 +34,10 @@ import numpy as np
 from invariance.constraints.constraint_set import ConstraintSet
 from invariance.constraints.danger_fields import FIELDS
 from invariance.constraints.joint_limits import joint_position_limits, joint_velocity_limits
+from invariance.constraints.lookahead import DEFAULT_LOOKAHEAD, copies, lookahead_times, slots
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.control.invariance_control import InvarianceController, InvarianceSettings
 from invariance.control.joint_box import JointLimits
-from invariance.control.lookahead import DEFAULT_LOOKAHEAD, copies, lookahead_times, slots
 from invariance.control.nominal import PDNominal
 from invariance.control.whole_body_invariance import body_pairs, body_points, per_link
 from invariance.errors import ConfigurationError

@@ -82,7 +82,7 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    relaxed QP gave up in one safe start, but on the approach sweep it lost the preparatory action
    where it mattered: 4 newly colliding whole-body scenarios of 614, 1 newly avoiding.)
 
-Look-ahead rows (a constraint set built with ``lookahead``, :mod:`invariance.control.lookahead`; the
+Look-ahead rows (a constraint set built with ``lookahead``, :mod:`invariance.constraints.lookahead`; the
 experiment runner's default 0.4 s): the rows of every object's predicted copy are rows of the steps
 above like the object's own; a correction relaxed with copy rows among its rows is solved once more on
 the other rows alone (flag ``lookahead_yields``): the copies give way to the real rows.
@@ -183,10 +183,10 @@ except ImportError:  # pragma: no cover - numpy 1.x
 from invariance.constraints.clearance import object_radii
 from invariance.constraints.constraint_set import ConstraintEvaluator, ConstraintValues
 from invariance.constraints.design import ConstraintKind
+from invariance.constraints.lookahead import expand
 from invariance.control.decision_kernel import DELEGATE, NOMINAL, UNCONTROLLABLE
 from invariance.control.joint_box import JointLimitBox, JointLimits
 from invariance.control.joint_weights import JointLimitWeights
-from invariance.control.lookahead import expand
 from invariance.control.protocol import CONTACT_DISTANCE, Command, Signal, check_joint_state, nonfinite_inputs
 from invariance.control.qp import (
     ClarabelCorrection,
@@ -457,7 +457,7 @@ class InvarianceController:
 
     def _slots(self, objects):
         """The objects of the constraint set's slots: the real ones and their look-ahead copies
-        (:mod:`invariance.control.lookahead`; the objects as given without a look-ahead)."""
+        (:mod:`invariance.constraints.lookahead`; the objects as given without a look-ahead)."""
         if not self._taus or not objects:
             return objects
         return expand(objects, self._taus, self._n_real)
@@ -646,6 +646,7 @@ class InvarianceController:
         none = np.zeros(0, int)
         if not vals.rows or vals.motion is None or not objects:
             return none
+        objects = self._slots(objects)  # the rows index the slots (with the look-ahead copies)
         motion: Any = vals.motion
         pos = motion.positions  # (P, 3)
         tol2 = CONTACT_DISTANCE * CONTACT_DISTANCE
@@ -743,7 +744,7 @@ class InvarianceController:
 
     def _real_rows_first(self, r: QPResult, vals: ConstraintValues, idx, c, u_nom, flags) -> QPResult:
         """A correction relaxed because its rows exclude each other, with rows of look-ahead copies among
-        them (:mod:`invariance.control.lookahead`): solved once more on the real objects' (and the joints')
+        them (:mod:`invariance.constraints.lookahead`): solved once more on the real objects' (and the joints')
         rows of ``idx`` alone, with their rates c; that answer replaces the relaxed one (flag
         ``lookahead_yields``). The copies anticipate, the real rows carry the guarantee: where both
         cannot hold, the copies give way (a copy first seen deep inside the arm would otherwise dominate
@@ -775,8 +776,6 @@ class InvarianceController:
         is in. (The tests step it in lockstep with the plain numpy version of the same steps it
         replaced, tests/invariance/control/decide_oracle.py, bit for bit.)"""
         y, A, b, kind = vals.y, vals.A, vals.b, vals.kind
-        if self._taus and objects:  # the slots' states: the contact checks below index them by the rows' objects
-            objects = self._slots(objects)
         is_prep, not_prep, is_cart, has_prep, p_idx, p_has, p_none = self._row_masks(kind, vals.partner)
         ydot = A.dot(u_nom) - b  # (ndarray.dot: the same BLAS call as @, 0.7 µs less on small arrays)
         # a finite sum means every ẏ and y is finite (a finite ẏ: a finite row of A and a finite b;

@@ -24,7 +24,7 @@ def test_controller_from_dict_runs_and_matches_structure():
         "nominal": {"type": "pd", "q_ref": [0.3, 1.2], "kp": 4.0, "kd": 4.0},
     }
     ctl = controller_from_config(model, cfg)
-    # every Cartesian row also for each object's look-ahead copy (the default, invariance.control.lookahead)
+    # every Cartesian row also for each object's look-ahead copy (the default, invariance.constraints.lookahead)
     assert ctl.ev.m == 2 * (4 + 4 + 1) + 4
     assert controller_from_config(model, {**cfg, "lookahead": []}).ev.m == 4 + 4 + 1 + 4
     u, info = ctl.step(np.array([0.3, 1.2]), np.zeros(2),

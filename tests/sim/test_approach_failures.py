@@ -10,7 +10,7 @@ preparatory takeover (``prep_horizon: auto``, 0.28 s at 40 rad/s²) it starts at
 arm keeps 48 mm. Both with x to the ball's centre (``object_size: false``, the default); with x from
 its surface (``object_size: true``: the ball's radius and the tracker's margin in the rows) the danger rows act earlier:
 the thesis's rule keeps 24 mm, the takeover 39 mm. All of these without the look-ahead rows
-(``lookahead: []``); with them (the default, invariance.control.lookahead) the arm keeps 70 mm with the
+(``lookahead: []``); with them (the default, invariance.constraints.lookahead) the arm keeps 70 mm with the
 thesis's rule as well.
 """
 from __future__ import annotations
@@ -28,7 +28,7 @@ LABEL = "invariance + preparatory"
 def _experiment(k: int, horizon, object_size: bool = True, lookahead=None) -> Experiment:
     data = dict(scenario(load_sweep("approach"), k).data)
     ctl = next(c for c in data["controllers"] if c["label"] == LABEL)
-    if lookahead is not None:  # None: the default look-ahead rows (invariance.control.lookahead)
+    if lookahead is not None:  # None: the default look-ahead rows (invariance.constraints.lookahead)
         ctl["invariance"]["lookahead"] = lookahead
     ctl["invariance"]["controller"]["prep_horizon"] = horizon
     ctl["invariance"]["controller"]["object_size"] = object_size

@@ -72,11 +72,25 @@ def lookahead_times(values) -> tuple[float, ...]:
     return taus
 
 
+def _predict(x, v, a, tau: float):
+    """x̂ = x + ẋτ + ½ẍτ², ẋ̂ = ẋ + ẍτ (module docstring), for arrays (..., 3)."""
+    return x + tau * v + (0.5 * tau * tau) * a, v + tau * a
+
+
 def predicted(obj: ObjectState, tau: float) -> ObjectState:
     """The object at t + τ under constant acceleration (module docstring): x̂, ẋ̂, ẍ̂, the same size and shape."""
-    a = obj.acceleration
-    return replace(obj, position=obj.position + tau * obj.velocity + (0.5 * tau * tau) * a,
-                   velocity=obj.velocity + tau * a, name=f"{obj.name}+{tau:g}s" if obj.name else f"+{tau:g}s")
+    x, v = _predict(obj.position, obj.velocity, obj.acceleration, tau)
+    return replace(obj, position=x, velocity=v, name=f"{obj.name}+{tau:g}s" if obj.name else f"+{tau:g}s")
+
+
+def fill_copies(xo: np.ndarray, vo: np.ndarray, ao: np.ndarray, n_objects: int, taus: Sequence[float]) -> None:
+    """The copies' slots of the (K (1 + L), 3) position, velocity and acceleration arrays, in place, from
+    their first K rows (the real objects): the arrays of :func:`expand`'s states, without the states."""
+    K = max(1, int(n_objects))
+    for j, t in enumerate(taus):
+        s = slice(K * (j + 1), K * (j + 2))
+        xo[s], vo[s] = _predict(xo[:K], vo[:K], ao[:K], t)
+        ao[s] = ao[:K]
 
 
 def slots(n_objects: int, taus: Sequence[float]) -> int:

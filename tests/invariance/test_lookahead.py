@@ -1,4 +1,4 @@
-"""The look-ahead rows (invariance.control.lookahead): the predicted copy of an object, the rows of a set
+"""The look-ahead rows (invariance.constraints.lookahead): the predicted copy of an object, the rows of a set
 with a look-ahead equal those of a set holding the copy as an object of its own, the copy's rows are
 exact output linearizations (5.1.10) of an object that moves as predicted (finite differences), the
 controller reports the real objects' rows, bad look-ahead times are refused by name, and the failure
@@ -8,13 +8,13 @@ import pytest
 
 from invariance.constraints.constraint_set import ConstraintSet
 from invariance.constraints.danger_fields import kinetostatic_danger_field
+from invariance.constraints.lookahead import copies, expand, lookahead_times, predicted
 from invariance.constraints.preparatory import PreparatoryConstraint
-from invariance.control.lookahead import copies, expand, lookahead_times, predicted
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint
 from invariance.objects import ObjectState
 
-from ..ic_helpers import robot_model
+from .ic_helpers import robot_model
 
 PTS = [ControlPoint(frame="tool", name="tool"), ControlPoint(link=4, name="l4")]
 
@@ -129,7 +129,7 @@ def test_lookahead_keeps_a_start_that_flees_along_the_line():
     """The failure class of the random safe starts (README): start 21 of seed 7 leaves the set without
     the look-ahead (the arm flees along the ball's line into its joint limits) and stays within 1e-3
     with it."""
-    from ...tool_modules import load_tool
+    from ..tool_modules import load_tool
 
     Harness = load_tool("invariance_starts").Harness
     on = Harness().run(7, 21)
