@@ -21,8 +21,9 @@ change of the machine hits all columns alike and the ratios are measured in one 
   experiment runner gives them (the joint-limit box of joint_box.py every step), with and without the
   joint-limit weights of the corrective QP (joint_weights.py; at this state every joint but the
   fifth moves toward its nearer limit, so every step is weighted);
-* ``inv-daqp-lookahead``: ``inv-daqp-limits`` with the object's copy 0.4 s ahead (lookahead.py, the
-  runner's default): twice the rows of the object, the copy 0.14 m past the tool point;
+* ``inv-daqp-lookahead``: ``inv-daqp-limits`` with the object's look-ahead copy (lookahead.py, the
+  runner's default: its path 0.5 s ahead, swept): twice the rows of the object, one more mapped
+  call in the constraint kernel;
 * ``inv-analytic`` / ``inv-osqp-df``: the same with the danger field only (no preparatory row) and
   the same state, analytic (5.2.16) / OSQP. With the preparatory rows the analytic solution never
   applies here: (5.2.16) holds every enforced row at equality, and the considered preparatory row
@@ -176,11 +177,12 @@ def cases(P):
                                ("inv-osqp-df", "osqp", False)):
         c = invariance_controller(model, tp, solver, prep)
         out[name] = ((lambda c=c: c.step(Q, DQ, ob)), solver)
+    from invariance.constraints.lookahead import DEFAULT_LOOKAHEAD
     from invariance.control.joint_box import JointLimits
 
     limits = JointLimits(robot.lower_limits, robot.upper_limits, robot.velocity_limits)
     for name, weights, look in (("inv-daqp-limits", True, ()), ("inv-daqp-limits-unweighted", False, ()),
-                                ("inv-daqp-lookahead", True, (0.4,))):
+                                ("inv-daqp-lookahead", True, DEFAULT_LOOKAHEAD)):
         c = invariance_controller(model, tp, "daqp", True, limits, weights, look)
         out[name] = ((lambda c=c: c.step(Q, DQ, ob)), "daqp")
     for case in ("rep", "kin", "dyn"):

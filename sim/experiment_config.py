@@ -346,6 +346,9 @@ class InvarianceSpec(_Strict):
     # [s] the objects' predicted copies whose rows the set also holds (invariance.constraints.lookahead);
     # absent: its DEFAULT_LOOKAHEAD, []: none (the thesis's rows)
     lookahead: Optional[list[Annotated[Finite, Gt(0), Le(MAX_DURATION)]]] = None
+    # the copies sweep the object's path up to each look-ahead time (a segment, a capsule on the whole
+    # body) instead of standing at its end; absent: DEFAULT_SWEPT (invariance.constraints.lookahead)
+    swept: Optional[bool] = None
     controller: InvarianceSettingsSpec = Field(default_factory=InvarianceSettingsSpec)
     nominal: InvarianceNominalSpec = Field(default_factory=InvarianceNominalSpec)
 

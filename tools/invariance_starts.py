@@ -12,7 +12,8 @@ from a uniformly random direction e, flying at speed v ∈ [0.1, 1] m/s straight
 initial position (arrival time d0/v ∈ [0.3, 1.5] s), redrawn until the start is safe: every
 repulsive row has y = h - threshold < 0. The controller is the experiment's invariance
 controller entry (the one with the preparatory constraint unless ``--no-preparatory``) with the
-runner's default look-ahead rows (invariance.constraints.lookahead, 0.4 s; ``--lookahead none``: the
+runner's default look-ahead rows (invariance.constraints.lookahead, the path 0.5 s ahead; ``--copies point``:
+point copies; ``--lookahead none``: the
 thesis's rows, as the experiment file itself runs them), nominal
 PD back to q0, given the robot's joint limits (positions and speeds, as the experiment runner gives
 them: the joint limits' box of :mod:`invariance.control.joint_box`; ``--no-joint-limits``: without
@@ -83,7 +84,7 @@ class Harness:
 
     def __init__(self, experiment: str = "indy7_invariance_safe", preparatory: bool = True, dt: float = 1e-3,
                  duration: float = 2.0, settings: dict | None = None, joint_limits: bool = True,
-                 lookahead: list | None = None):
+                 lookahead: list | None = None, swept: bool | None = None):
         from sim.experiment import Experiment
         from sim.runner import _invariance_config
 
@@ -102,6 +103,8 @@ class Harness:
         # the look-ahead times (invariance.constraints.lookahead): the default of the runner for every file that
         # does not name its own (the thesis's experiments name none, lookahead: []); []: none
         cfg["lookahead"] = list(DEFAULT_LOOKAHEAD if lookahead is None else lookahead)
+        if swept is not None:  # the copies' kind (point or swept path); None: the default, DEFAULT_SWEPT
+            cfg["swept"] = bool(swept)
         ctl = controller_from_config(self.model, cfg)
         self.ev, self.settings = ctl.ev, ctl.s
         self.nom = dict(cfg["nominal"])
@@ -181,19 +184,46 @@ class Harness:
 
 def run_starts(n: int = 100, seed: int = 0, experiment: str = "indy7_invariance_safe", preparatory: bool = True,
                duration: float = 2.0, settings: dict | None = None, progress: bool = False,
-               joint_limits: bool = True, lookahead: list | None = None) -> list[StartResult]:
-    """Starts 0..n-1 of ``seed`` (module docstring)."""
-    h = Harness(experiment, preparatory, duration=duration, settings=settings, joint_limits=joint_limits,
-                lookahead=lookahead)
+               joint_limits: bool = True, lookahead: list | None = None, swept: bool | None = None,
+               workers: int = 1) -> list[StartResult]:
+    """Starts 0..n-1 of ``seed`` (module docstring), in ``workers`` processes (one harness each)."""
+    args = dict(experiment=experiment, preparatory=preparatory, duration=duration, settings=settings,
+                joint_limits=joint_limits, lookahead=lookahead, swept=swept)
     out = []
     t0 = time.perf_counter()
+    if workers > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(args,)) as pool:
+            it = pool.imap(_run_one, [(seed, k) for k in range(n)], chunksize=4)
+            for k, r in enumerate(it):
+                out.append(r)
+                _progress(progress, k, n, t0)
+        return out
+    h = Harness(**args)
     for k in range(n):
         out.append(h.run(seed, k))
-        if progress and (k + 1) % max(1, n // 20) == 0:
-            el = time.perf_counter() - t0
-            print(f"  {k + 1}/{n} starts, {el:.0f} s, ETA {el / (k + 1) * (n - k - 1):.0f} s", file=sys.stderr,
-                  flush=True)
+        _progress(progress, k, n, t0)
     return out
+
+
+def _progress(progress: bool, k: int, n: int, t0: float) -> None:
+    if progress and (k + 1) % max(1, n // 20) == 0:
+        el = time.perf_counter() - t0
+        print(f"  {k + 1}/{n} starts, {el:.0f} s, ETA {el / (k + 1) * (n - k - 1):.0f} s", file=sys.stderr, flush=True)
+
+
+_HARNESS: Harness | None = None
+
+
+def _init_worker(args: dict) -> None:
+    global _HARNESS
+    _HARNESS = Harness(**args)
+
+
+def _run_one(job: tuple[int, int]) -> StartResult:
+    assert _HARNESS is not None
+    return _HARNESS.run(*job)
 
 
 def summary(results: list[StartResult], tol: float = 1e-3) -> dict:
@@ -225,17 +255,22 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=1e-3)
     ap.add_argument("--lookahead", default=None, metavar="T1,T2,...",
                     help="the look-ahead times [s] (invariance.constraints.lookahead); 'none': without (the thesis's "
-                         "rows, as the experiment files run them); default: the runner's default, 0.4")
+                         "rows, as the experiment files run them); default: the runner's default, 0.5")
+    ap.add_argument("--copies", choices=("swept", "point"), default=None,
+                    help="the look-ahead copies: the object's path up to each time (swept) or its end point; "
+                         "default: the runner's default")
+    ap.add_argument("--workers", type=int, default=1, help="processes (one harness each)")
     ap.add_argument("--no-joint-limits", action="store_true",
                     help="the controller without the robot's joint limits (the runner gives them)")
     a = ap.parse_args(argv)
+    swept = None if a.copies is None else a.copies == "swept"
     import yaml
 
     settings = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in a.set)}
     look = None if a.lookahead is None else [] if a.lookahead == "none" else [float(t) for t in a.lookahead.split(",")]
     if a.show is not None:
         h = Harness(a.experiment, not a.no_preparatory, duration=a.duration, settings=settings,
-                    joint_limits=not a.no_joint_limits, lookahead=look)
+                    joint_limits=not a.no_joint_limits, lookahead=look, swept=swept)
         res, rows = h.run(a.seed, a.show, trace=True)
         last = None
         for i, mode, yr, yp, label, flags in rows:
@@ -246,7 +281,7 @@ def main(argv=None) -> int:
         return 0
     t0 = time.perf_counter()
     res = run_starts(a.n, a.seed, a.experiment, not a.no_preparatory, a.duration, settings, progress=True,
-                     joint_limits=not a.no_joint_limits, lookahead=look)
+                     joint_limits=not a.no_joint_limits, lookahead=look, swept=swept, workers=a.workers)
     el = time.perf_counter() - t0
     s = summary(res, a.tol)
     for r in res:

@@ -20,7 +20,11 @@ point motion of :mod:`invariance.measures.point_motion` is evaluated in C instea
 * every constraint's pair function (unchanged: :meth:`Constraint.pair_function`) on
   x = p - x_obj, ẋ = ṗ - ẋ_obj, a0 - ẍ_obj and the parameters, all pairs in one graph, x taken from
   the object's surface when the pair has a clearance radius r (:mod:`~invariance.constraints.clearance`:
-  x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖ where r > 0; r = 0 leaves x as it is, bit for bit).
+  x ← x·max(‖x‖ - r, SURFACE_FLOOR)/‖x‖ where r > 0; r = 0 leaves x as it is, bit for bit);
+  the pairs of a swept look-ahead copy (a set with ``swept``) get the relative kinematics to the
+  nearest point of the object's path instead, (x_t, ẋ_t, G J_v, a_t) of
+  :func:`~invariance.constraints.lookahead.tube_function` from the real object's state and τ (one
+  more mapped call per entry).
 
 The point motion, the manipulability slots, the eigen-rates and each constraint's pairs are CasADi
 ``map``s (:func:`invariance.codegen.mapped_kernel.map_points`: loops in the generated C), so the
@@ -48,6 +52,7 @@ from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_k
 from invariance.codegen.symmetric_eigen import eigen3_function
 from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import JointConstraint
+from invariance.constraints.lookahead import tube_function
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.measures.result import EIG_GAP_RTOL
 
@@ -123,6 +128,22 @@ def _major_axis_function(rtol: float = EIG_GAP_RTOL) -> ca.Function:
         du1 = du1 + u[j] * (F * ca.dot(u[j], Au1))
     assert deg01 is not None  # set at j == 1
     return ca.Function("major_axis", [lam_in, U_in, Ad], [lam[0], u[0], dlam1, du1, deg01])
+
+
+def _swept(tube, x, xd, J, a, pos, pdot, a0, XO, VO, AO, O_e, Kr, taus):
+    """The pairs of swept copies (slots >= Kr) of one entry with the relative kinematics of
+    :func:`~invariance.constraints.lookahead.tube_function` (from the real object's state and τ), the
+    others as given; columns in pair order."""
+    ci = [i for i, o in enumerate(O_e) if o >= Kr]
+    ri = [i for i, o in enumerate(O_e) if o < Kr]
+    k = [O_e[i] % Kr for i in ci]
+    tau = ca.repmat(ca.DM([taus[O_e[i] // Kr - 1] for i in ci]).T, 3, 1)
+    d = VO[:, k] * tau + 0.5 * AO[:, k] * tau * tau
+    dd = AO[:, k] * tau
+    outs = map_points(tube, len(ci), [pos[:, ci] - XO[:, k], pdot[:, ci] - VO[:, k], d, dd, J[:, ci],
+                                      a0[:, ci] - AO[:, k]])
+    order = np.argsort(np.r_[ri, ci]).tolist()  # the columns [real | copies] back in pair order
+    return tuple(ca.horzcat(m[:, ri], o)[:, order] if ri else o[:, order] for m, o in zip((x, xd, J, a), outs))
 
 
 class ConstraintKernel:
@@ -209,6 +230,8 @@ class ConstraintKernel:
         VO = ca.reshape(z[vo_a:vo_a + 3 * K], 3, K)
         AO = ca.reshape(z[ao_a:ao_a + 3 * K], 3, K)
         ro_a = seg["ro"][0]
+        taus, Kr = tuple(cset.lookahead), max(int(cset.n_real), 1)
+        tube = tube_function(n) if taus and getattr(cset, "swept", False) else None
         rows_out: list[ca.DM | ca.MX] = []
         rep_out: list[ca.DM | ca.MX] = []
         for (e, _, _, N), (op, _, npar) in zip(layout, self.param_offsets):
@@ -221,11 +244,15 @@ class ConstraintKernel:
                 continue
             P_e, O_e = [int(p) for p in e.points], [int(o) for o in e.objects]
             x_c = pos[:, P_e] - XO[:, O_e]  # from the object's position
+            xd_e, J_e, a_e = pdot[:, P_e] - VO[:, O_e], Jv_all[:, P_e], a0_all[:, P_e] - AO[:, O_e]
+            if tube is not None and any(o >= Kr for o in O_e):  # swept copies: to the segment's nearest point
+                x_c, xd_e, J_e, a_e = _swept(tube, x_c, xd_e, J_e, a_e, pos[:, P_e], pdot[:, P_e],
+                                             a0_all[:, P_e], XO, VO, AO, O_e, Kr, taus)
             r_e = z[[ro_a + p * K + o for p, o in zip(P_e, O_e)]].T  # (1, N) the pairs' clearance radii
             d_c = ca.sqrt(ca.sum1(x_c * x_c))
             scale = ca.if_else(r_e > 0, ca.fmax(d_c - r_e, SURFACE_FLOOR) / d_c, 1.0)  # r = 0: x itself
             x = x_c * ca.repmat(scale, 3, 1)  # from the object's surface
-            zz = [x, pdot[:, P_e] - VO[:, O_e], Jv_all[:, P_e], a0_all[:, P_e] - AO[:, O_e],
+            zz = [x, xd_e, J_e, a_e,
                   ca.reshape(z[op:op + N * npar], npar, N)]  # the entry's parameters (N, npar) row-major
             if isinstance(c, PreparatoryConstraint):
                 si = [slot_index[(p, c.weight)] for p in P_e]

@@ -30,7 +30,7 @@ import pinocchio as pin
 from invariance.codegen.compiler import CompiledFunction
 from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import CartesianConstraint, Constraint, ConstraintKind, JointConstraint
-from invariance.constraints.lookahead import copies, fill_copies, lookahead_times
+from invariance.constraints.lookahead import DEFAULT_SWEPT, copies, fill_copies, lookahead_times, segment, tube_function
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.errors import (
     ConfigurationError,
@@ -110,7 +110,7 @@ class ConstraintValues:
 class ConstraintSet:
     """Assignment of constraints to control points and objects of one robot model."""
 
-    def __init__(self, model, points: Sequence[ControlPoint], n_objects: int = 1, lookahead=()):
+    def __init__(self, model, points: Sequence[ControlPoint], n_objects: int = 1, lookahead=(), swept=None):
         """``n_objects`` real objects; ``lookahead``: times τ [s] at which every object's predicted copy
         gets the same rows (:mod:`invariance.constraints.lookahead`). ``n_objects`` is then the number of
         object *slots*, K (1 + L) (``n_real``: K); the rows of :meth:`add` with ``objects=`` include the
@@ -121,6 +121,7 @@ class ConstraintSet:
         self.lookahead = lookahead_times(lookahead)
         self.n_real = int(n_objects)
         self.n_objects = self.n_real * (1 + len(self.lookahead))
+        self.swept = DEFAULT_SWEPT if swept is None else bool(swept)
         self.entries: list[_Entry] = []
         ControlPointSet(model, self.points)  # validates the points now
 
@@ -323,6 +324,18 @@ class ConstraintEvaluator:
             self._manip[w] = (pts, slot)
         if "dynamic" in self._manip:
             self._mdata = cset.model.createData()
+        # swept copies (lookahead.tube_function): per entry, its copy pairs, their real objects and τ
+        self._tubes: list = []
+        Kr = max(int(cset.n_real), 1)
+        tube = tube_function(n) if cset.lookahead and cset.swept else None
+        for e in cset.entries:
+            ci = np.flatnonzero(e.objects >= Kr) if tube is not None and e.objects[0] >= 0 else np.zeros(0, int)
+            if len(ci) == 0:
+                self._tubes.append(None)
+                continue
+            tau = np.array([cset.lookahead[o // Kr - 1] for o in e.objects[ci]])[:, None]
+            assert tube is not None  # ci is empty without it
+            self._tubes.append((ci, e.objects[ci] % Kr, tau, tube.map(len(ci)) if len(ci) > 1 else tube))
 
     def _partners(self) -> np.ndarray:
         index = {(r.constraint, r.point, r.object): i for i, r in enumerate(self.rows)
@@ -478,6 +491,23 @@ class ConstraintEvaluator:
             V[:, 3:6] = st.velocities[P] - vo[O]
             V[:, 6:6 + 3 * n] = st.Jv[P].transpose(0, 2, 1).reshape(N, 3 * n)
             V[:, 6 + 3 * n:9 + 3 * n] = st.Jdot_dq[P] - ao[O]
+            tb = self._tubes[len(prep_rep)]
+            if tb is not None:  # swept copies: to the segment's nearest point (the kernel's _swept)
+                ci, k, tau, f = tb
+                Pc = P[ci]
+                d, dd = segment(vo[k], ao[k], tau)
+                Nc = len(ci)
+                out = f((st.positions[Pc] - xo[k]).T, (st.velocities[Pc] - vo[k]).T, d.T, dd.T,
+                        st.Jv[Pc].transpose(1, 0, 2).reshape(3, Nc * n), (st.Jdot_dq[Pc] - ao[k]).T)
+                xt = np.array(out[0]).T
+                if ro is not None:
+                    dt, r = np.linalg.norm(xt, axis=1), np.broadcast_to(ro, (self._P, self._K))[Pc, O[ci]]
+                    xt = xt * np.where(r > 0, np.maximum(dt - r, SURFACE_FLOOR) / dt, 1.0)[:, None]
+                V[ci, 0:3] = xt
+                V[ci, 3:6] = np.array(out[1]).T
+                GJ = np.array(out[2]).reshape(3, Nc, n).transpose(1, 2, 0)  # (Nc, n, 3): J's column-major
+                V[ci, 6:6 + 3 * n] = GJ.reshape(Nc, 3 * n)
+                V[ci, 6 + 3 * n:9 + 3 * n] = np.array(out[3]).T
             if isinstance(c, PreparatoryConstraint):
                 slot, M = manip[c.weight]
                 V[:, -8:] = M[slot[P]]

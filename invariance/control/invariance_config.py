@@ -3,7 +3,8 @@
     cfg = {
         "points": [{"frame": "tool", "name": "tool"}, {"link": 4, "offset": [0, 0, 0.05]}],
         "n_objects": 1,
-        "lookahead": [0.4],        # [s] the objects' predicted copies (invariance.constraints.lookahead); []: none
+        "lookahead": [0.5],        # [s] the objects' look-ahead copies (invariance.constraints.lookahead); []: none
+        "swept": True,             # the copies are the objects' paths up to each time (False: their end points)
         "constraints": [
             {"type": "danger_field", "k1": 0.05, "k2": 0.05, "gamma": 1.0, "threshold": 1.0,
              "points": "all", "objects": "all",
@@ -60,7 +61,10 @@ def constraint_set_from_config(model, cfg: dict, body: WholeBody | None = None) 
                             name=p.get("name", p.get("frame") or f"link{p.get('link')}")) for p in cfg["points"]]
     else:
         pts = body_points(body, S)
-    cs = ConstraintSet(model, pts, K, lookahead=taus)
+    swept = cfg.get("swept")
+    if swept is not None and not isinstance(swept, bool):
+        raise ConfigurationError(f"swept must be true or false, got {swept!r}")
+    cs = ConstraintSet(model, pts, K, lookahead=taus, swept=swept)
     for i, c in enumerate(cfg.get("constraints", [])):
         kind = c.get("type")
         args = {k: v for k, v in c.items() if k not in _SELECT}

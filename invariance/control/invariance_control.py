@@ -83,9 +83,10 @@ Each step, with y = h - threshold and ẏ = A U - b from a compiled
    where it mattered: 4 newly colliding whole-body scenarios of 614, 1 newly avoiding.)
 
 Look-ahead rows (a constraint set built with ``lookahead``, :mod:`invariance.constraints.lookahead`; the
-experiment runner's default 0.4 s): the rows of every object's predicted copy are rows of the steps
-above like the object's own; a correction relaxed with copy rows among its rows is solved once more on
-the other rows alone (flag ``lookahead_yields``): the copies give way to the real rows.
+experiment runner's default: the path 0.5 s ahead): the rows of every object's predicted copy are rows of the steps
+above like the object's own (a point copy, or with ``swept`` the object's path up to τ); a correction
+relaxed with copy rows among its rows, or failed even relaxed, is solved once more on the other rows
+alone (flag ``lookahead_yields``): the copies give way to the real rows.
 
 Compiled decision (setting ``compiled_decision``, default on): steps 2.-5. up to the QP's rows run as
 one C call (:mod:`invariance.control.decision_kernel`) on the rows the constraint kernel just wrote,
@@ -413,6 +414,7 @@ class InvarianceController:
         self._taus = tuple(getattr(cset, "lookahead", ()))  # look-ahead copies of the objects (lookahead.py)
         self._n_real = getattr(cset, "n_real", self._n_objects)  # the real objects among the slots
         self._real = getattr(evaluator, "real", None)  # their rows (and the joints'); None: every row
+        self._swept = bool(getattr(cset, "swept", False)) and bool(self._taus)  # copies along the path (lookahead.py)
         self._last_geometry: tuple | None = None  # (point motion, objects) of the last step without contact
         self.body = body  # whole-body mode: the points are moved to the witness points every step
         self._placement = None
@@ -580,7 +582,8 @@ class InvarianceController:
             # its own into its buffers; the decision expands only where it needs positions)
             slots = self._slots(objects) if self._placement is not None or self.s.object_size else objects
             if self._placement is not None:  # whole-body mode: each link's witness points (coal)
-                self._placement.place(q, slots)
+                self._placement.place(q, expand(objects, self._taus, self._n_real or 1, swept=True)
+                                      if self._swept and objects else slots)
             ro = self._clearance(slots)  # passed only when there is one (evaluators without it keep working)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
             if self._dk is not None:  # (built only for U = q̈)
@@ -738,14 +741,14 @@ class InvarianceController:
                 r2 = self._correct(u_nom, dk.AI[:k2], dk.bI[:k2], flags)
                 if r2.u is not None and all_finite(r2.u):
                     r = r2
-        if r.status == SolveStatus.RELAXED and self._taus:
+        if self._taus and (r.status == SolveStatus.RELAXED or r.status == SolveStatus.INFEASIBLE):
             r = self._real_rows_first(r, vals, idx, dk.c, u_nom, flags)
         return r.u, Mode.CORRECTIVE, r.solver, (r.status, r.detail), idx, -1, r.solve_time
 
     def _real_rows_first(self, r: QPResult, vals: ConstraintValues, idx, c, u_nom, flags) -> QPResult:
-        """A correction relaxed because its rows exclude each other, with rows of look-ahead copies among
-        them (:mod:`invariance.constraints.lookahead`): solved once more on the real objects' (and the joints')
-        rows of ``idx`` alone, with their rates c; that answer replaces the relaxed one (flag
+        """A correction relaxed because its rows exclude each other (or failed even relaxed), with rows of
+        look-ahead copies among them (:mod:`invariance.constraints.lookahead`): solved once more on the real
+        objects' (and the joints') rows of ``idx`` alone, with their rates c; that answer replaces the relaxed one (flag
         ``lookahead_yields``). The copies anticipate, the real rows carry the guarantee: where both
         cannot hold, the copies give way (a copy first seen deep inside the arm would otherwise dominate
         the least-violation QP, its rate -y/T being the largest)."""
@@ -906,7 +909,7 @@ class InvarianceController:
                 r2 = self._correct(u_nom, AI[keep], bI[keep], flags)
                 if r2.u is not None and np.isfinite(r2.u).all():
                     r = r2
-        if r.status == SolveStatus.RELAXED and self._taus:
+        if self._taus and (r.status == SolveStatus.RELAXED or r.status == SolveStatus.INFEASIBLE):
             r = self._real_rows_first(r, vals, idx, c, u_nom, flags)
         return r.u, mode_on, r.solver, (r.status, r.detail), idx, prow, r.solve_time
 

@@ -61,6 +61,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from invariance.constraints.lookahead import SEGMENT_EPS, SweptShape
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint
 from invariance.objects import ObjectState
@@ -136,8 +137,14 @@ class WitnessPlacement:
             return self._clearance
         objs = self._objects
         L, Kp = len(self.body.links), len(objs)
-        centres = np.array([o.position for o in objs])  # (Kp, 3)
-        r = np.linalg.norm(w.robot_points - centres[None], axis=2) - w.distance  # (L, Kp)
+        centres = np.broadcast_to(np.array([o.position for o in objs])[None], w.robot_points.shape).copy()
+        for k, o in enumerate(objs):  # a swept copy's rows run from its path's nearest point (lookahead.tube_function)
+            if isinstance(o.shape, SweptShape):
+                d = np.asarray(o.shape.axis) * o.shape.length
+                a = o.position - 0.5 * d
+                s = np.clip((w.robot_points[:, k] - a) @ d / (float(d @ d) + SEGMENT_EPS), 0.0, 1.0)
+                centres[:, k] = a + s[:, None] * d
+        r = np.linalg.norm(w.robot_points - centres, axis=2) - w.distance  # (L, Kp)
         own = self._clearance.reshape(L, self.K, self.K)  # point l·K + k, object k: the diagonal
         own[:, np.arange(Kp), np.arange(Kp)] = np.maximum(r, 0.0)
         return self._clearance

@@ -63,7 +63,7 @@ import numpy as np
 import pinocchio as pin
 
 from invariance.errors import ConfigurationError
-from invariance.measures.body_geometry import extreme_points, object_shape, robot_geometry, shape_key
+from invariance.measures.body_geometry import extreme_points, object_shape, robot_geometry, rotation_z_to, shape_key
 from invariance.objects import ObjectState
 
 GJK_TOLERANCE = 1e-12  # coal's GJK stopping rule for the pairs without an analytic distance: absolute duality gap
@@ -199,14 +199,19 @@ class WholeBody:
         self._active = len(keys)
         self._G = G
 
-    def _resize_spheres(self, keys: list[tuple]) -> None:
-        """Set the radii of the object slots whose sphere changed, in place (the same distances as
-        :meth:`_build` gives, without rebuilding the geometry model and data every step)."""
+    def _resize(self, keys: list[tuple]) -> None:
+        """Set the sizes of the object slots whose sphere or capsule changed, in place, and a capsule's
+        axis (the same distances as :meth:`_build` gives, without rebuilding the geometry model and
+        data every step)."""
         objs = self._gm.geometryObjects
         for k, key in enumerate(keys):
             if key != self._slots[k]:
-                geom = objs[self._G + k].geometry
+                obj = objs[self._G + k]
+                geom = obj.geometry
                 geom.radius = key[1]
+                if key[0] == "capsule":
+                    geom.halfLength = 0.5 * key[2]
+                    obj.placement = pin.SE3(rotation_z_to(np.asarray(key[3], float)), np.zeros(3))
                 geom.computeLocalAABB()
                 self._slots[k] = key
 
@@ -215,8 +220,9 @@ class WholeBody:
         keys = [shape_key(o) for o in objects]
         K = len(objects)
         if K > len(self._slots) or keys != self._slots[:K]:
-            if K <= len(self._slots) and all(a[0] == b[0] == "sphere" or a == b for a, b in zip(keys, self._slots)):
-                self._resize_spheres(keys)  # the common change: a tracker's margin grows or shrinks the radius
+            if K <= len(self._slots) and all(a[0] == b[0] in ("sphere", "capsule") or a == b
+                                             for a, b in zip(keys, self._slots)):
+                self._resize(keys)  # a tracker's margin grows a sphere, a swept copy's capsule follows its object
             else:
                 self._build(keys + self._slots[K:])
         if K != self._active:  # only the pairs of the present objects are computed

@@ -19,9 +19,9 @@ from .ic_helpers import robot_model
 PTS = [ControlPoint(frame="tool", name="tool"), ControlPoint(link=4, name="l4")]
 
 
-def _set(model, K, lookahead=(), objects=None, points=PTS):
+def _set(model, K, lookahead=(), objects=None, points=PTS, swept=False):
     df = kinetostatic_danger_field(k1=0.15, k2=0.05, gamma=1.0, eps=1e-3, threshold=1.0)
-    cs = ConstraintSet(model, points, K, lookahead=lookahead).add(df, objects=objects)
+    cs = ConstraintSet(model, points, K, lookahead=lookahead, swept=swept).add(df, objects=objects)
     cs.add(PreparatoryConstraint(df, lam_tar=1.0, threshold=0.3), objects=objects)
     return cs
 
@@ -47,7 +47,7 @@ def test_rows_of_a_copy_are_those_of_an_object_at_the_predicted_state(compile):
     """A set for one object with look-ahead τ = 0.3 s equals, row by row, a set for two objects whose
     second is the first at t + τ; the rows are marked as the copy's (``real``)."""
     _, model = robot_model("indy7")
-    ev = _set(model, 1, (0.3,)).build(compile=compile)
+    ev = _set(model, 1, (0.3,)).build(compile=compile)  # point copies (swept=False)
     ref = _set(model, 2).build(compile=compile)
     assert ev.cset.n_objects == 2 and ev.cset.n_real == 1 and ev.m == ref.m == 8
     assert ev.real.tolist() == [True, False] * 4  # rows (point, slot) (0, 0) (0, 1) (1, 0) (1, 1), danger then prep
@@ -62,11 +62,12 @@ def test_rows_of_a_copy_are_those_of_an_object_at_the_predicted_state(compile):
         assert not np.allclose(a.y[0], a.y[1])
 
 
-def test_copy_rows_are_exact_output_linearizations():
-    """ẏ = A U - b of a copy's row against the finite difference of y along q̈ = U, the object moving
-    with constant acceleration (the copy then moves as predicted)."""
+@pytest.mark.parametrize("swept", [False, True])
+def test_copy_rows_are_exact_output_linearizations(swept):
+    """ẏ = A U - b of a copy's row, point or swept, against the finite difference of y along q̈ = U, the
+    object moving with constant acceleration (the copy then moves as predicted)."""
     _, model = robot_model("indy7")
-    ev = _set(model, 1, (0.4,)).build()
+    ev = _set(model, 1, (0.4,), swept=swept).build()
     rng = np.random.default_rng(4)
     h = 1e-6
     for _ in range(10):
@@ -81,6 +82,8 @@ def test_copy_rows_are_exact_output_linearizations():
         fd = (y(h) - y(-h)) / (2 * h)
         copy = ~ev.real & (ev.kind == 0)
         np.testing.assert_allclose((vals.A @ U - vals.b)[copy], fd[copy], rtol=1e-5, atol=1e-5)
+        if swept:  # the preparatory rows of the path too (their λ1, u1 are the point's, exact rates)
+            np.testing.assert_allclose((vals.A @ U - vals.b)[~ev.real], fd[~ev.real], rtol=1e-5, atol=1e-5)
 
 
 def test_objects_selection_takes_the_copies_along():
@@ -158,3 +161,55 @@ def test_copies_give_way_to_the_real_rows(tmp_path):
     series = res.series["invariance + preparatory (whole body)"]
     assert res.metrics["invariance + preparatory (whole body)"]["min_distance"] > 0.1
     assert "lookahead_yields" in " ".join(str(f) for f in series["flags"])
+
+
+def _segment_point(p, x, d):
+    s = np.clip((p - x) @ d / (d @ d), 0.0, 1.0)
+    return x + s * d, s
+
+
+@pytest.mark.parametrize("compile,kernel", [(True, True), (False, True), (True, False)])
+def test_swept_rows_are_those_of_an_object_at_the_paths_nearest_point(compile, kernel):
+    """A swept copy's rows (lookahead.tube_function) equal, in value, a set holding an object at the
+    point of the segment x .. x + ẋτ + ½ẍτ² nearest to each control point, moving along the segment's
+    normal only (inside the segment: the perpendicular from the path; beyond its end: the point copy;
+    behind the object: the object); the kernel, the numpy point motion and the uncompiled graph agree."""
+    _, model = robot_model("indy7")
+    tau = 0.4
+    ev = _set(model, 1, (tau,), swept=True).build(compile=compile, kernel=kernel)
+    ref_pts = [_set(model, 1, points=[p]).build() for p in PTS]
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(30):
+        q, dq = rng.uniform(-2, 2, 6), rng.normal(size=6)
+        o = ObjectState(rng.normal(size=3) * 0.4, rng.normal(size=3) * 1.5)  # no acceleration: a straight path
+        vals = ev.evaluate(q, dq, [o])
+        pos = vals.motion.positions
+        d = o.velocity * tau
+        for i, ref in enumerate(ref_pts):
+            c, s = _segment_point(pos[i], o.position, d)
+            seen.add("inside" if 0 < s < 1 else "end" if s == 1 else "behind")
+            u = d / np.linalg.norm(d)
+            # the nearest point moves with the object, and along the path with the point (only the normal counts)
+            vel = o.velocity if s in (0.0, 1.0) else u * (u @ ref.evaluate(q, dq, [o]).motion.velocities[0])
+            y_ref = ref.evaluate(q, dq, [ObjectState(c, vel)]).y
+            rows = [j for j, r in enumerate(ev.rows) if r.point == i and r.object == 1]
+            np.testing.assert_allclose(vals.y[rows], y_ref, rtol=1e-8, atol=1e-9)  # σ regularized by SEGMENT_EPS
+    assert seen == {"inside", "end", "behind"}
+
+
+def test_swept_rows_on_the_path_are_finite():
+    """A ball aimed at the point (the point on its path): the swept copy's perpendicular is taken
+    SURFACE_FLOOR long, so its rows are finite and out of the set instead of k/0."""
+    from invariance.constraints.clearance import SURFACE_FLOOR
+
+    _, model = robot_model("indy7")
+    ev = _set(model, 1, (0.4,), points=PTS[:1], swept=True).build()
+    q = np.array([0.0, -0.5, 1.0, 0.0, 0.8, 0.0])
+    tool = ev.motion.evaluate(q, np.zeros(6)).positions[0]
+    o = ObjectState(tool + [0.6, 0.0, 0.0], [-2.0, 0.0, 0.0])  # the tool 0.6 m ahead on its line, 0.8 m path
+    vals = ev.evaluate(q, np.zeros(6), [o])
+    assert np.isfinite(vals.y).all() and np.isfinite(vals.A).all() and np.isfinite(vals.b).all()
+    assert vals.y[1] > 0 and vals.y[0] < 0  # the path is on the tool, the ball is not yet
+    # at rest (ẋ_t = 0, ‖ẋ_t‖_ε = ε): k1/F + k2 γ ε/F² - threshold
+    assert vals.y[1] == pytest.approx(0.15 / SURFACE_FLOOR + 0.05 * 1e-3 / SURFACE_FLOOR**2 - 1.0, rel=1e-6)

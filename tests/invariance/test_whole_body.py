@@ -372,3 +372,40 @@ def test_per_point_values_must_fit_the_links():
     with pytest.raises(ConfigurationError, match="v_danger: 3 values for 6 control points"):
         HierarchicalController(model, [], HierarchicalParams(v_danger=[1.0, 2.0, 3.0], v_emergency=9.0),
                                body=WholeBody.from_robot(robot, model))
+
+
+def test_a_capsule_that_turns_and_stretches_is_resized_in_place(indy):
+    """A swept look-ahead copy (invariance.constraints.lookahead.swept_copy) changes its capsule's length
+    and axis every step: resized and turned in place, with no rebuild: the distances equal a fresh
+    body's to 1e-12 where apart (1e-6 in penetration), and each witness point on the robot is at that
+    distance from the capsule (GJK
+    starts from the last step's guess, so where the nearest points are not unique, nearly parallel
+    stretches, the witness may be another point of the same distance)."""
+    robot, model, _ = indy
+    rng = np.random.default_rng(9)
+    body = WholeBody.from_robot(robot, model, max_objects=2)
+    builds = []
+    build = body._build
+    q = rng.uniform(robot.lower_limits, robot.upper_limits)
+    first = [ObjectState(_near(model, body, q, rng), shape=Caps(0.04, 0.2)), ObjectState(_near(model, body, q, rng))]
+    body.evaluate(q, first)
+    body._build = lambda keys: (builds.append(keys), build(keys))
+    for k in range(30):
+        q = rng.uniform(robot.lower_limits, robot.upper_limits)
+        axis = rng.normal(size=3)
+        axis = tuple(axis / np.linalg.norm(axis))
+        objs = [ObjectState(_near(model, body, q, rng), shape=Caps(0.04, 0.05 + 0.02 * k, axis)),
+                ObjectState(_near(model, body, q, rng), radius=0.03)]
+        w = body.evaluate(q, objs)
+        ref = WholeBody.from_robot(robot, model, max_objects=2).evaluate(q, objs)
+        apart = ref.distance > 0  # penetration depths (EPA, warm-started) to 1e-6
+        np.testing.assert_allclose(w.distance[apart], ref.distance[apart], atol=1e-12)
+        np.testing.assert_allclose(w.distance, ref.distance, atol=1e-6)
+        d = objs[0].shape.length * np.asarray(axis)
+        a = objs[0].position - 0.5 * d
+        p = w.robot_points[:, 0]
+        s = np.clip((p - a) @ d / (d @ d), 0, 1)
+        out = w.distance[:, 0] > 0  # apart (a penetration's witnesses are not the nearest points)
+        np.testing.assert_allclose((np.linalg.norm(p - a - s[:, None] * d, axis=1) - 0.04)[out], w.distance[out, 0],
+                                   atol=1e-9)
+    assert builds == []

@@ -299,3 +299,33 @@ def test_placement_with_missing_objects(indy):
     np.testing.assert_array_equal(ev.motion.cps.local_positions, pl.local)
     with pytest.raises(ConfigurationError, match="12 points, the body 6 links x 3 objects"):
         WitnessPlacement(body, ev, 3)
+
+
+@pytest.mark.parametrize("object_size", [False, True])
+def test_swept_copies_on_the_whole_body(indy, object_size):
+    """``swept: true`` (invariance.constraints.lookahead): the copy's slot is the capsule the ball sweeps
+    up to τ, its witness on each link is the link's point nearest to that capsule (coal), and the copy's
+    rows there are the path's (the segment point nearest to the witness): with ``object_size`` the copy
+    rows' x has the length of coal's gap to the capsule."""
+    _, model, _ = indy
+    body = WholeBody.from_robot(assemble("indy7"), model, max_objects=2)
+    L, tau = len(body), 0.5
+    cfg = {**_cfg(), "lookahead": [tau], "swept": True}
+    cfg["controller"] = {**cfg.get("controller", {}), "object_size": object_size}
+    ctl = controller_from_config(model, cfg, body=body)
+    ball = ObjectState(np.array([0.6, 0.3, 0.7]), np.array([-1.0, -0.5, 0.0]), radius=0.05)
+    u, info = ctl.step(Q0, np.zeros(6), [ball])
+    assert np.isfinite(u).all() and np.isfinite(info.y).all()
+    d = ball.velocity * tau
+    caps = ObjectState(ball.position + 0.5 * d, shape=type("C", (), {"radius": 0.05, "length": float(np.linalg.norm(d)),
+                                                                     "axis": tuple(d / np.linalg.norm(d))})())
+    ref = WholeBody.from_robot(assemble("indy7"), model, max_objects=1).evaluate(Q0, [caps])
+    w = ctl._placement.witnesses
+    np.testing.assert_allclose(w.distance[:, 1], ref.distance[:, 0], atol=1e-9)
+    pos = ctl.ev.motion.evaluate(Q0, np.zeros(6)).positions.reshape(L, 2, 3)[:, 1]  # the copy's points
+    np.testing.assert_allclose(pos, w.robot_points[:, 1], atol=1e-12)
+    if object_size:  # x from the path's nearest point less the capsule's radius: coal's gap
+        r = ctl._placement.clearance().reshape(L, 2, 2)[:, 1, 1]
+        apart = w.distance[:, 1] > 0
+        assert apart.any()
+        np.testing.assert_allclose(r[apart], 0.05, atol=1e-9)

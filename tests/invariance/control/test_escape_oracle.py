@@ -45,6 +45,8 @@ def test_the_lost_start_107_has_an_escape_and_a_too_fast_object_none():
     hf, of = _oracle(Fast)
     q0, xo, vo, _, _ = hf.scenario(7, 107)
     vals = hf.ev.evaluate(q0, np.zeros(hf.n), [ObjectState(xo, vo)])
-    assert np.all(vals.y[vals.kind == starts.CART] < 0)  # a safe start
+    # a safe start: the object's own rows (the tool's definition; the path of its look-ahead copy runs
+    # through the tool, so the copy's rows are out of the set)
+    assert np.all(vals.y[(vals.kind == starts.CART) & hf.ev.real] < 0)
     r = of.run(7, 107)
     assert not r.escapable
