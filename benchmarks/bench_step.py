@@ -23,7 +23,7 @@ change of the machine hits all columns alike and the ratios are measured in one 
   fifth moves toward its nearer limit, so every step is weighted);
 * ``inv-daqp-lookahead``: ``inv-daqp-limits`` with the object's look-ahead copy (lookahead.py, the
   runner's default: its path 0.5 s ahead, swept): twice the rows of the object, one more mapped
-  call in the constraint kernel;
+  call in the constraint kernel; ``inv-daqp-lookahead-point`` the same with a point copy (``swept=False``);
 * ``inv-analytic`` / ``inv-osqp-df``: the same with the danger field only (no preparatory row) and
   the same state, analytic (5.2.16) / OSQP. With the preparatory rows the analytic solution never
   applies here: (5.2.16) holds every enforced row at equality, and the considered preparatory row
@@ -92,17 +92,18 @@ def object_near_tool(robot):
     return ObjectState.many(p_tool[None] + np.array([[0.06, 0.02, 0.0]]), np.array([[-0.5, 0.0, 0.0]]))
 
 
-def invariance_controller(model, points, solver, preparatory=True, limits=None, weights=True, lookahead=()):
+def invariance_controller(model, points, solver, preparatory=True, limits=None, weights=True, lookahead=(),
+                          swept=None):
     """The ch. 5 controller of the module docstring (danger field, + preparatory on every point); with
     ``limits`` the robot's joint limits (the box of joint_box.py, and the joint-limit weights if ``weights``);
-    ``lookahead``: the object's predicted copies (lookahead.py)."""
+    ``lookahead``, ``swept``: the object's look-ahead copies (lookahead.py; swept None: the default)."""
     from invariance.constraints.constraint_set import ConstraintSet
     from invariance.constraints.danger_fields import kinetostatic_danger_field
     from invariance.constraints.preparatory import PreparatoryConstraint
     from invariance.control.invariance_control import InvarianceController, InvarianceSettings
 
     df = kinetostatic_danger_field(k1=0.05, k2=0.05, gamma=1.0, threshold=1.0)
-    cs = ConstraintSet(model, points, 1, lookahead=lookahead).add(df)
+    cs = ConstraintSet(model, points, 1, lookahead=lookahead, swept=swept).add(df)
     if preparatory:
         cs = cs.add(PreparatoryConstraint(df, lam_tar=2.0, threshold=10.0))
     ev = cs.build()
@@ -181,9 +182,11 @@ def cases(P):
     from invariance.control.joint_box import JointLimits
 
     limits = JointLimits(robot.lower_limits, robot.upper_limits, robot.velocity_limits)
-    for name, weights, look in (("inv-daqp-limits", True, ()), ("inv-daqp-limits-unweighted", False, ()),
-                                ("inv-daqp-lookahead", True, DEFAULT_LOOKAHEAD)):
-        c = invariance_controller(model, tp, "daqp", True, limits, weights, look)
+    for name, weights, look, swept in (("inv-daqp-limits", True, (), None),
+                                       ("inv-daqp-limits-unweighted", False, (), None),
+                                       ("inv-daqp-lookahead", True, DEFAULT_LOOKAHEAD, None),
+                                       ("inv-daqp-lookahead-point", True, DEFAULT_LOOKAHEAD, False)):
+        c = invariance_controller(model, tp, "daqp", True, limits, weights, look, swept)
         out[name] = ((lambda c=c: c.step(Q, DQ, ob)), "daqp")
     for case in ("rep", "kin", "dyn"):
         c = hierarchical_controller(model, lp, case)
