@@ -52,7 +52,7 @@ from invariance.codegen.symbolic_kinematics import check_symbolic_fk, symbolic_k
 from invariance.codegen.symmetric_eigen import eigen3_function
 from invariance.constraints.clearance import SURFACE_FLOOR
 from invariance.constraints.design import JointConstraint
-from invariance.constraints.lookahead import tube_function
+from invariance.constraints.lookahead import segment, tube_function
 from invariance.constraints.preparatory import PreparatoryConstraint
 from invariance.measures.result import EIG_GAP_RTOL
 
@@ -138,8 +138,7 @@ def _swept(tube, x, xd, J, a, pos, pdot, a0, XO, VO, AO, O_e, Kr, taus):
     ri = [i for i, o in enumerate(O_e) if o < Kr]
     k = [O_e[i] % Kr for i in ci]
     tau = ca.repmat(ca.DM([taus[O_e[i] // Kr - 1] for i in ci]).T, 3, 1)
-    d = VO[:, k] * tau + 0.5 * AO[:, k] * tau * tau
-    dd = AO[:, k] * tau
+    d, dd = segment(VO[:, k], AO[:, k], tau)
     outs = map_points(tube, len(ci), [pos[:, ci] - XO[:, k], pdot[:, ci] - VO[:, k], d, dd, J[:, ci],
                                       a0[:, ci] - AO[:, k]])
     order = np.argsort(np.r_[ri, ci]).tolist()  # the columns [real | copies] back in pair order

@@ -475,7 +475,7 @@ class ConstraintEvaluator:
             manip[w] = (slot, np.column_stack([lam1, u1, dlam1, du1]))
             repeated_pt[w] = rep
         prep_rep = []
-        for (e, _, d, N), V in zip(self._layout, self._views):
+        for (e, _, d, N), V, tb in zip(self._layout, self._views, self._tubes):
             c = e.constraint
             if isinstance(c, JointConstraint):
                 V[0, :n] = q
@@ -484,30 +484,24 @@ class ConstraintEvaluator:
                 continue
             P, O = e.points, e.objects
             x = st.positions[P] - xo[O]
-            if ro is not None:  # from the surface (:mod:`invariance.constraints.clearance`), as the kernel
-                d, r = np.linalg.norm(x, axis=1), np.broadcast_to(ro, (self._P, self._K))[P, O]
-                x = x * np.where(r > 0, np.maximum(d - r, SURFACE_FLOOR) / d, 1.0)[:, None]
-            V[:, 0:3] = x
             V[:, 3:6] = st.velocities[P] - vo[O]
             V[:, 6:6 + 3 * n] = st.Jv[P].transpose(0, 2, 1).reshape(N, 3 * n)
             V[:, 6 + 3 * n:9 + 3 * n] = st.Jdot_dq[P] - ao[O]
-            tb = self._tubes[len(prep_rep)]
             if tb is not None:  # swept copies: to the segment's nearest point (the kernel's _swept)
                 ci, k, tau, f = tb
-                Pc = P[ci]
+                Pc, Nc = P[ci], len(ci)
                 d, dd = segment(vo[k], ao[k], tau)
-                Nc = len(ci)
                 out = f((st.positions[Pc] - xo[k]).T, (st.velocities[Pc] - vo[k]).T, d.T, dd.T,
                         st.Jv[Pc].transpose(1, 0, 2).reshape(3, Nc * n), (st.Jdot_dq[Pc] - ao[k]).T)
-                xt = np.array(out[0]).T
-                if ro is not None:
-                    dt, r = np.linalg.norm(xt, axis=1), np.broadcast_to(ro, (self._P, self._K))[Pc, O[ci]]
-                    xt = xt * np.where(r > 0, np.maximum(dt - r, SURFACE_FLOOR) / dt, 1.0)[:, None]
-                V[ci, 0:3] = xt
+                x[ci] = np.array(out[0]).T
                 V[ci, 3:6] = np.array(out[1]).T
                 GJ = np.array(out[2]).reshape(3, Nc, n).transpose(1, 2, 0)  # (Nc, n, 3): J's column-major
                 V[ci, 6:6 + 3 * n] = GJ.reshape(Nc, 3 * n)
                 V[ci, 6 + 3 * n:9 + 3 * n] = np.array(out[3]).T
+            if ro is not None:  # from the surface (:mod:`invariance.constraints.clearance`), as the kernel
+                d, r = np.linalg.norm(x, axis=1), np.broadcast_to(ro, (self._P, self._K))[P, O]
+                x = x * np.where(r > 0, np.maximum(d - r, SURFACE_FLOOR) / d, 1.0)[:, None]
+            V[:, 0:3] = x
             if isinstance(c, PreparatoryConstraint):
                 slot, M = manip[c.weight]
                 V[:, -8:] = M[slot[P]]

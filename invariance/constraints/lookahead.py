@@ -98,8 +98,9 @@ def lookahead_times(values) -> tuple[float, ...]:
 
 
 def _predict(x, v, a, tau: float):
-    """x̂ = x + ẋτ + ½ẍτ², ẋ̂ = ẋ + ẍτ (module docstring), for arrays (..., 3)."""
-    return x + tau * v + (0.5 * tau * tau) * a, v + tau * a
+    """x̂ = x + ẋτ + ½ẍτ², ẋ̂ = ẋ + ẍτ (module docstring), for arrays (..., 3): x + d, ẋ + ḋ of :func:`segment`."""
+    d, dd = segment(v, a, tau)
+    return x + d, v + dd
 
 
 def predicted(obj: ObjectState, tau: float) -> ObjectState:
@@ -198,9 +199,16 @@ def tube_function(n: int) -> ca.Function:
     return ca.Function("tube", [r, rd, d, dd, Jv, a_rel], [x_out, xtd, G @ Jv, at])
 
 
-def segment(v, a, tau: float):
-    """d = ẋτ + ½ẍτ², ḋ = ẍτ of the swept copy at τ (:func:`tube_function`), arrays (..., 3) or SX."""
+def segment(v, a, tau):
+    """d = ẋτ + ½ẍτ², ḋ = ẍτ: the path up to τ (:func:`tube_function`; τ a number or an array that
+    broadcasts, e.g. one per column of CasADi (3, N) matrices)."""
     return tau * v + (0.5 * tau * tau) * a, tau * a
+
+
+def segment_point(p: np.ndarray, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The points (N, 3) of the segment x .. x + d nearest to p (N, 3): σ* of :func:`tube_function`."""
+    s = np.clip((p - x) @ d / (float(d @ d) + SEGMENT_EPS), 0.0, 1.0)
+    return x + s[:, None] * d
 
 
 @dataclass(frozen=True)

@@ -457,12 +457,13 @@ class InvarianceController:
         with np.errstate(invalid="ignore"):
             self._mid, self._half = 0.5 * (lb + ub), 0.5 * (ub - lb)
 
-    def _slots(self, objects):
+    def _slots(self, objects, swept: bool = False):
         """The objects of the constraint set's slots: the real ones and their look-ahead copies
-        (:mod:`invariance.constraints.lookahead`; the objects as given without a look-ahead)."""
+        (:mod:`invariance.constraints.lookahead`; the objects as given without a look-ahead), the
+        copies as points or (``swept``: the witness placement's) capsules of their paths."""
         if not self._taus or not objects:
             return objects
-        return expand(objects, self._taus, self._n_real)
+        return expand(objects, self._taus, self._n_real or 1, swept=swept)
 
     def _clearance(self, objects):
         """The clearance radii of this step's rows (None: x to the objects' positions; settings'
@@ -580,10 +581,10 @@ class InvarianceController:
         try:
             # the look-ahead copies' states, where the witnesses or the radii need them (the evaluator writes
             # its own into its buffers; the decision expands only where it needs positions)
-            slots = self._slots(objects) if self._placement is not None or self.s.object_size else objects
+            slots = self._slots(objects, self._swept and self._placement is not None) \
+                if self._placement is not None or self.s.object_size else objects
             if self._placement is not None:  # whole-body mode: each link's witness points (coal)
-                self._placement.place(q, expand(objects, self._taus, self._n_real or 1, swept=True)
-                                      if self._swept and objects else slots)
+                self._placement.place(q, slots)
             ro = self._clearance(slots)  # passed only when there is one (evaluators without it keep working)
             vals = self.ev.evaluate(q, dq, objects, input=self.s.input, **({} if ro is None else {"clearance": ro}))
             if self._dk is not None:  # (built only for U = q̈)

@@ -61,7 +61,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from invariance.constraints.lookahead import SEGMENT_EPS, SweptShape
+from invariance.constraints.lookahead import SweptShape, segment_point
 from invariance.errors import ConfigurationError
 from invariance.measures.control_points import ControlPoint
 from invariance.objects import ObjectState
@@ -141,9 +141,7 @@ class WitnessPlacement:
         for k, o in enumerate(objs):  # a swept copy's rows run from its path's nearest point (lookahead.tube_function)
             if isinstance(o.shape, SweptShape):
                 d = np.asarray(o.shape.axis) * o.shape.length
-                a = o.position - 0.5 * d
-                s = np.clip((w.robot_points[:, k] - a) @ d / (float(d @ d) + SEGMENT_EPS), 0.0, 1.0)
-                centres[:, k] = a + s[:, None] * d
+                centres[:, k] = segment_point(w.robot_points[:, k], o.position - 0.5 * d, d)
         r = np.linalg.norm(w.robot_points - centres, axis=2) - w.distance  # (L, Kp)
         own = self._clearance.reshape(L, self.K, self.K)  # point l·K + k, object k: the diagonal
         own[:, np.arange(Kp), np.arange(Kp)] = np.maximum(r, 0.0)
